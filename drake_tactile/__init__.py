@@ -1,0 +1,10 @@
+"""drake-tactile: active tactile shape exploration with query paths on Drake.
+
+Implements Driess, Englert and Toussaint, "Active Learning with Query Paths
+for Tactile Object Shape Exploration". The math floor (``gpis``, ``surface``,
+``acquisition``, ``strategies``, ``objects``, ``metrics``, ``control``) has no
+Drake import; ``systems`` adapts it to Drake LeafSystems and ``diagram``
+assembles them around a MultibodyPlant.
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Pure numpy task-space control math of the paper's section V."""

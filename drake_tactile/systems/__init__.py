@@ -1,0 +1,1 @@
+"""Drake LeafSystems: thin adapters over the math floor."""
