@@ -1,0 +1,173 @@
+"""drake-tactile: active tactile shape exploration with query paths on Drake.
+
+Commands:
+  drake-tactile explore --scenario NAME|FILE --out DIR [overrides]
+      Run one exploration; writes run.json, surface.obj, data.npz, plots and
+      (with Meshcat) meshcat.html to DIR, and prints the Meshcat URL.
+  drake-tactile demo [--out DIR]
+      The flagship demo with Meshcat.
+  drake-tactile compare --object SHAPE --out DIR
+      Random and active point probing against the sliding strategies
+      (the paper's Fig. 3e/f).
+  drake-tactile scenarios
+      List the shipped scenarios.
+
+Errors print one line; set DRAKE_TACTILE_DEBUG=1 for the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+DEMO_SCENARIO = "box_greedy"
+_SHAPES = ("box", "sphere", "cylinder", "ellipsoid", "salad_bowl")
+
+
+def _apply_overrides(scenario, args):
+    from drake_tactile.scenario import ObjectConfig, validate_scenario
+
+    if args.strategy is not None:
+        scenario.strategy.kind = args.strategy
+    if args.seed is not None:
+        scenario.seed = args.seed
+    if args.max_travel is not None:
+        scenario.stop.max_travel = args.max_travel
+    if args.sim_time is not None:
+        scenario.stop.max_sim_time = args.sim_time
+    if args.object is not None:
+        position = list(scenario.object.position)
+        if args.object in _SHAPES:
+            scenario.object = ObjectConfig(shape=args.object, position=position)
+        elif Path(args.object).suffix.lower() in (".obj", ".stl"):
+            path = Path(args.object).resolve()
+            if not path.exists():
+                raise FileNotFoundError(f"mesh file not found: {args.object}")
+            scenario.object = ObjectConfig(shape="mesh", position=position, path=str(path))
+        else:
+            raise ValueError(
+                f"unknown object '{args.object}'; use one of {', '.join(_SHAPES)} "
+                "or a path to a .obj/.stl file"
+            )
+    validate_scenario(scenario)
+    return scenario
+
+
+def _start_meshcat():
+    from pydrake.geometry import StartMeshcat
+
+    meshcat = StartMeshcat()
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    return meshcat
+
+
+def _explore(args) -> int:
+    from drake_tactile.run import run
+    from drake_tactile.scenario import load_scenario
+
+    scenario = _apply_overrides(load_scenario(args.scenario), args)
+    meshcat = None if args.no_meshcat else _start_meshcat()
+    out = Path(args.out)
+    print(
+        f"Exploring '{scenario.name}' ({scenario.strategy.kind}, "
+        f"{scenario.object.shape}); results go to {out.resolve()}",
+        flush=True,
+    )
+    record = run(scenario, out, meshcat=meshcat, progress=not args.quiet)
+    s = record["summary"]
+
+    def fmt(value, spec):
+        return format(value, spec) if value is not None else "n/a"
+
+    print(
+        f"Done ({s['stop_reason']}): travel {s['travel_m']:.2f} m, "
+        f"{s['n_points']} points, U {fmt(s['final_uncertainty'], '.4f')}, "
+        f"Hausdorff {fmt(s['final_hausdorff_m'], '.3f')} m, "
+        f"contact {100 * s['contact_fraction']:.0f} %, "
+        f"max force {s['max_contact_force_n']:.2f} N, "
+        f"real-time factor {s['realtime_factor']:.2f}"
+    )
+    print(f"Wrote {out.resolve()}/run.json, surface.obj, data.npz and plots")
+    if meshcat is not None and args.wait:
+        input("Meshcat is still serving the recording; press Enter to quit. ")
+    return 0
+
+
+def _compare(args) -> int:
+    from drake_tactile.compare import compare
+
+    compare(args.object, Path(args.out), seed=args.seed or 0, n_probes=args.probes)
+    return 0
+
+
+def _scenarios(args) -> int:
+    from drake_tactile.scenario import scenario_names
+
+    for name in scenario_names():
+        print(name)
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="drake-tactile",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add_run_flags(p, default_scenario=None):
+        p.add_argument("--scenario", default=default_scenario, required=default_scenario is None,
+                       help="shipped scenario name, YAML file, or YAML string")
+        p.add_argument("--out", default="out/" + (default_scenario or "run"),
+                       help="output directory")
+        p.add_argument("--strategy", choices=["greedy", "global"])
+        p.add_argument("--object", help=f"{', '.join(_SHAPES)} or a .obj/.stl path")
+        p.add_argument("--seed", type=int)
+        p.add_argument("--max-travel", type=float, help="travel budget [m]")
+        p.add_argument("--sim-time", type=float, help="simulated-time budget [s]")
+        p.add_argument("--no-meshcat", action="store_true", help="no visualization")
+        p.add_argument("--wait", action="store_true",
+                       help="keep Meshcat serving after the run until Enter")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    explore = sub.add_parser("explore", help="run one exploration scenario")
+    add_run_flags(explore)
+    explore.set_defaults(func=_explore)
+
+    demo = sub.add_parser("demo", help="the flagship demo, with Meshcat")
+    add_run_flags(demo, DEMO_SCENARIO)
+    demo.set_defaults(func=_explore)
+
+    compare = sub.add_parser("compare", help="point probing vs sliding (Fig. 3e/f)")
+    compare.add_argument("--object", default="box", choices=list(_SHAPES))
+    compare.add_argument("--out", default="out/compare")
+    compare.add_argument("--seed", type=int, default=0)
+    compare.add_argument("--probes", type=int, default=60)
+    compare.set_defaults(func=_compare)
+
+    scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
+    scenarios.set_defaults(func=_scenarios)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("drake-tactile: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
+        if os.environ.get("DRAKE_TACTILE_DEBUG"):
+            raise
+        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        print(f"drake-tactile: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

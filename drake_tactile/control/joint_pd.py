@@ -1,0 +1,91 @@
+"""The 1 kHz joint-space PD law with directional compliance, eqs. (20)-(23).
+
+    u      = Kp_hat (q* - q) + Kd (qdot* - qdot) + u_f                (20)
+    Kp_hat = P Kp_base P                                              (21)
+    P      = I_n - gamma p (p^T p)^-1 p^T                             (22)
+    p      = J_pos^T n_F                                              (23)
+
+Only the stiffness is projected: the prototype never moved with ``Kd``
+projected too (plausibly because the contact task's push lives in ``qdot*``
+and the damping torque along p is what realises it). Gravity compensation is not part of
+this law; the Drake layer adds it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "compliance_projector",
+    "compliant_stiffness",
+    "contact_compliance_direction",
+    "pd_torque",
+]
+
+
+def compliance_projector(p: np.ndarray, gamma: float) -> np.ndarray:
+    """``P = I - gamma p p^T / (p^T p)`` of eq. (22), shape (n, n).
+
+    Removes the fraction ``gamma`` in [0, 1] of the range of p (n,):
+    ``P p = (1 - gamma) p`` and P is the identity on the complement of p.
+    For gamma = 1 it is an orthogonal projector. ``p = 0`` (no contact
+    direction, e.g. a Jacobian blind to the normal) gives the identity.
+    """
+    p = np.asarray(p, dtype=float).reshape(-1)
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
+    P = np.eye(p.shape[0])
+    pp = float(p @ p)
+    if pp > 1e-24:
+        P -= (gamma / pp) * np.outer(p, p)
+    return P
+
+
+def compliant_stiffness(kp_base, p: np.ndarray, gamma: float) -> np.ndarray:
+    """``Kp_hat = P Kp_base P`` of eq. (21), shape (n, n).
+
+    ``kp_base`` is the hand-tuned joint stiffness: a vector (n,) (diagonal)
+    or a matrix (n, n). ``p``, ``gamma`` as in ``compliance_projector``.
+    """
+    P = compliance_projector(p, gamma)
+    kp_base = np.asarray(kp_base, dtype=float)
+    if kp_base.ndim <= 1:
+        kp_base = np.broadcast_to(kp_base, P.shape[:1])
+        return (P * kp_base) @ P  # P diag(k) P without forming diag(k)
+    return P @ kp_base @ P
+
+
+def contact_compliance_direction(J_pos: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``p = J_pos^T n`` of eq. (23), shape (n,): the joint-space image of n.
+
+    ``J_pos`` (3, n) is the tip's translational Jacobian, ``n`` (3,) the
+    surface normal (its sign and scale do not matter in (22)).
+    """
+    return np.asarray(J_pos, dtype=float).T @ np.asarray(n, dtype=float).reshape(3)
+
+
+def pd_torque(
+    q_star: np.ndarray,
+    q: np.ndarray,
+    qdot_star: np.ndarray,
+    qdot: np.ndarray,
+    kp_hat: np.ndarray,
+    kd,
+    u_f: np.ndarray | None = None,
+) -> np.ndarray:
+    """Joint torque ``u`` (n,) of eq. (20).
+
+    Args:
+        q_star, qdot_star: IK references (n,) from ``solve_ik``.
+        q, qdot: measured joint state (n,).
+        kp_hat: stiffness (n, n), usually ``compliant_stiffness(...)``.
+        kd: damping, a vector (n,) (diagonal) or matrix (n, n); NOT projected.
+        u_f: additional force-control torque (n,), e.g. the limit-force law.
+    """
+    u = np.asarray(kp_hat, dtype=float) @ (np.subtract(q_star, q))
+    kd = np.asarray(kd, dtype=float)
+    dv = np.subtract(qdot_star, qdot)
+    u += kd @ dv if kd.ndim == 2 else kd * dv
+    if u_f is not None:
+        u += u_f
+    return u

@@ -1,0 +1,190 @@
+"""The one builder: plant, scene, robot and the exploration systems.
+
+``build_exploration_diagram(scenario, meshcat=None)`` assembles
+
+    plant --contact/poses--> tactile_sensor --> gp_estimator (5 Hz)
+        --> strategy --> task_space_controller (100 Hz)
+        --> joint_controller (1 kHz) --> plant
+
+with named subsystems and exported ports, and, when a Meshcat is given, the
+plant's MeshcatVisualizer and the SurfaceVisualizer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_tactile.robots import add_cylinder_robot, cylinder_robot_spec
+from drake_tactile.scene import add_scene, scenario_object
+from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
+from drake_tactile.systems.joint_controller import JointPdLimitForceController
+from drake_tactile.systems.strategy import ExplorationStrategy
+from drake_tactile.systems.tactile_sensor import TactileSensor
+from drake_tactile.systems.task_space import TaskSpaceController
+from drake_tactile.systems.monitor import ExplorationMonitor
+
+SUBSYSTEMS = (
+    "plant",
+    "scene_graph",
+    "tactile_sensor",
+    "gp_estimator",
+    "strategy",
+    "task_space_controller",
+    "joint_controller",
+    "monitor",
+)
+
+EXPORTED_OUTPUTS = {
+    "tactile_sensor": ("in_contact", "contact_point", "contact_force", "tip_position"),
+    "gp_estimator": (
+        "gp_model",
+        "num_points",
+        "has_surface",
+        "surface_mesh",
+        "uncertainty",
+    ),
+    "strategy": ("direction", "acquisition_value", "goal_index"),
+    "task_space_controller": ("desired_state", "surface_normal"),
+    "joint_controller": ("actuation", "limit_force_state"),
+    "monitor": ("travel", "max_contact_force", "first_contact_time"),
+}
+
+
+def _add_robot(plant, scenario):
+    if scenario.robot.kind == "pr2":
+        from drake_tactile import pr2_setup
+
+        return pr2_setup.add_robot(plant, scenario), pr2_setup.robot_spec
+    return add_cylinder_robot(plant, scenario), cylinder_robot_spec
+
+
+def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
+    """Builds the exploration diagram for a scenario; returns the Diagram.
+
+    Args:
+      scenario: a :class:`drake_tactile.scenario.Scenario`.
+      meshcat: a ``pydrake.geometry.Meshcat`` to visualize in, or None.
+      scene_dir: where the object's generated mesh and SDFormat go
+        (a fresh temporary directory when None).
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=scenario.time_step), builder
+    )
+    obj = scenario_object(scenario)
+    add_scene(plant, obj, scene_dir)
+    handles, make_spec = _add_robot(plant, scenario)
+    plant.Finalize()
+    spec = make_spec(plant, scenario, handles)
+    plant.SetDefaultPositions(spec.q_nominal)
+
+    sensor = builder.AddNamedSystem(
+        "tactile_sensor",
+        TactileSensor(
+            plant=plant,
+            tip_body=spec.tip_body,
+            tip_radius=spec.tip_radius,
+            config=scenario.sensor,
+        ),
+    )
+    estimator = builder.AddNamedSystem(
+        "gp_estimator", GpSurfaceEstimator(config=scenario.gp)
+    )
+    workspace = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
+    strategy = builder.AddNamedSystem(
+        "strategy",
+        ExplorationStrategy(
+            config=scenario.strategy,
+            update_period=scenario.gp.update_period,
+            workspace=workspace,
+        ),
+    )
+    task_space = builder.AddNamedSystem(
+        "task_space_controller",
+        TaskSpaceController(
+            plant=plant,
+            spec=spec,
+            config=scenario.controller,
+            approach_direction=scenario.robot.approach_direction,
+        ),
+    )
+    joint = builder.AddNamedSystem(
+        "joint_controller",
+        JointPdLimitForceController(
+            plant=plant,
+            spec=spec,
+            config=scenario.controller,
+            time_step=scenario.time_step,
+        ),
+    )
+    monitor = builder.AddNamedSystem(
+        "monitor",
+        ExplorationMonitor(
+            period=scenario.time_step,
+            contact_threshold=scenario.sensor.force_threshold,
+        ),
+    )
+
+    connect = builder.Connect
+    connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+    connect(
+        plant.get_contact_results_output_port(), sensor.GetInputPort("contact_results")
+    )
+    connect(
+        plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces")
+    )
+    for name in ("in_contact", "contact_point", "tip_position"):
+        connect(sensor.GetOutputPort(name), estimator.GetInputPort(name))
+    connect(estimator.GetOutputPort("gp_model"), strategy.GetInputPort("gp_model"))
+    connect(
+        estimator.GetOutputPort("has_surface"), strategy.GetInputPort("has_surface")
+    )
+    connect(sensor.GetOutputPort("in_contact"), strategy.GetInputPort("in_contact"))
+    connect(
+        sensor.GetOutputPort("contact_point"), strategy.GetInputPort("contact_point")
+    )
+    connect(plant.get_state_output_port(), task_space.GetInputPort("robot_state"))
+    connect(estimator.GetOutputPort("gp_model"), task_space.GetInputPort("gp_model"))
+    connect(
+        estimator.GetOutputPort("has_surface"), task_space.GetInputPort("has_surface")
+    )
+    connect(strategy.GetOutputPort("direction"), task_space.GetInputPort("direction"))
+    connect(
+        sensor.GetOutputPort("contact_force"), task_space.GetInputPort("contact_force")
+    )
+    connect(plant.get_state_output_port(), joint.GetInputPort("robot_state"))
+    connect(
+        task_space.GetOutputPort("desired_state"), joint.GetInputPort("desired_state")
+    )
+    connect(
+        task_space.GetOutputPort("surface_normal"),
+        joint.GetInputPort("surface_normal"),
+    )
+    connect(sensor.GetOutputPort("contact_force"), joint.GetInputPort("contact_force"))
+    connect(joint.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    connect(sensor.GetOutputPort("tip_position"), monitor.GetInputPort("tip_position"))
+    connect(
+        sensor.GetOutputPort("contact_force"), monitor.GetInputPort("contact_force")
+    )
+
+    if not spec.controller_gravity_compensation:
+        from drake_tactile import pr2_setup
+
+        pr2_setup.add_counterbalance(builder, plant, spec)
+
+    for system_name, ports in EXPORTED_OUTPUTS.items():
+        system = builder.GetSubsystemByName(system_name)
+        for port in ports:
+            builder.ExportOutput(system.GetOutputPort(port), port)
+    builder.ExportOutput(plant.get_state_output_port(), "robot_state")
+
+    if meshcat is not None:
+        from drake_tactile.systems.visualizer import add_visualization
+
+        add_visualization(builder, scene_graph, meshcat, scenario, spec)
+
+    diagram = builder.Build()
+    diagram.set_name("drake_tactile_exploration")
+    return diagram

@@ -1,0 +1,242 @@
+"""Run one exploration: simulate, sample, score, and write the results.
+
+``run(scenario, out_dir)`` reads top to bottom: build the diagram, advance
+the simulator one GP tick at a time, log a sample per tick (with the surface
+metrics whenever the estimator re-extracted the surface), stop at the travel
+budget, the time budget or the uncertainty threshold, then write
+
+- ``run.json``: the scenario, one sample per GP update, and a summary;
+- ``surface.obj``: the final learned surface;
+- ``data.npz``: the tactile points and their targets;
+- ``uncertainty.png`` and ``hausdorff.png``: U and the surface error against
+  travel length (the paper's Fig. 3e/f);
+- ``meshcat.html``: the Meshcat recording, when visualizing.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from drake_tactile.diagram import build_exploration_diagram
+from drake_tactile.metrics import surface_error
+from drake_tactile.scenario import Scenario, scenario_to_dict
+from drake_tactile.scene import scenario_object
+from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+
+
+@dc.dataclass
+class Sample:
+    """One row of run.json's samples (one per GP update)."""
+
+    time_s: float
+    travel_m: float
+    n_points: int
+    uncertainty: float | None
+    hausdorff_m: float | None
+    p95_m: float | None
+    mean_distance_m: float | None
+    in_contact: bool
+    contact_force_n: float
+    acquisition: float | None = None
+    goal_index: int | None = None
+
+
+def _finite_or_none(value):
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+class _Progress:
+    """A one-line progress bar on stderr (quiet when not a terminal)."""
+
+    def __init__(self, enabled: bool, total: float):
+        self._enabled = enabled and sys.stderr.isatty()
+        self._total = total
+
+    def update(self, travel: float, t: float, n: int, u) -> None:
+        if not self._enabled:
+            return
+        frac = min(travel / self._total, 1.0)
+        bar = "#" * int(30 * frac)
+        u_text = f"{u:.3f}" if u is not None else "  -  "
+        sys.stderr.write(
+            f"\r[{bar:<30}] {travel:5.2f}/{self._total:.1f} m  t={t:6.1f} s"
+            f"  points={n:5d}  U={u_text}"
+        )
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self._enabled:
+            sys.stderr.write("\n")
+
+
+def _metrics_z_min(scenario: Scenario):
+    return scenario.strategy.z_limit
+
+
+def run(
+    scenario: Scenario,
+    out_dir: str | Path,
+    *,
+    meshcat=None,
+    progress: bool = True,
+) -> dict:
+    """Runs one exploration and writes its results to ``out_dir``.
+
+    Returns the dict written to ``run.json``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    obj = scenario_object(scenario)
+    diagram = build_exploration_diagram(scenario, meshcat, scene_dir=out / "scene")
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram_context = context
+
+    def port(name):
+        return diagram.GetOutputPort(name).Eval(diagram_context)
+
+    if meshcat is not None:
+        meshcat.StartRecording(set_visualizations_while_recording=True)
+    simulator.Initialize()
+
+    period = scenario.gp.update_period
+    stop = scenario.stop
+    samples: list[Sample] = []
+    bar = _Progress(progress, stop.max_travel)
+    sim_wall = 0.0
+    metric_wall = 0.0
+    last_mesh = None
+    reason = "time budget"
+    k = 0
+    while True:
+        k += 1
+        t_next = k * period + 0.5 * scenario.time_step
+        if t_next > stop.max_sim_time + 1e-9:
+            reason = "time budget"
+            break
+        start = time.perf_counter()
+        simulator.AdvanceTo(t_next)
+        sim_wall += time.perf_counter() - start
+
+        mesh = port("surface_mesh")
+        u = _finite_or_none(port("uncertainty")[0])
+        errors = None
+        if mesh is not last_mesh and not mesh.is_empty:
+            start = time.perf_counter()
+            errors = surface_error(
+                mesh, obj, ignore_support=True, z_min=_metrics_z_min(scenario),
+                seed=scenario.seed,
+            )
+            metric_wall += time.perf_counter() - start
+            last_mesh = mesh
+        force = port("contact_force")
+        travel = float(port("travel")[0])
+        sample = Sample(
+            time_s=round(float(context.get_time()), 6),
+            travel_m=travel,
+            n_points=int(port("num_points")[0]),
+            uncertainty=u if errors is not None else None,
+            hausdorff_m=_finite_or_none(errors.hausdorff) if errors else None,
+            p95_m=_finite_or_none(errors.p95) if errors else None,
+            mean_distance_m=_finite_or_none(errors.mean) if errors else None,
+            in_contact=bool(port("in_contact")[0] > 0.5),
+            contact_force_n=float(np.linalg.norm(force)),
+            acquisition=_finite_or_none(port("acquisition_value")[0]),
+            goal_index=int(port("goal_index")[0]),
+        )
+        samples.append(sample)
+        bar.update(travel, sample.time_s, sample.n_points, u)
+        if travel >= stop.max_travel:
+            reason = "travel budget"
+            break
+        if u is not None and u < stop.min_uncertainty:
+            reason = "uncertainty threshold"
+            break
+    bar.close()
+
+    gp = port("gp_model")
+    bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
+    final_mesh = (
+        extract_surface(gp, bounds, scenario.gp.surface_resolution)
+        if port("has_surface")[0] > 0.5
+        else SurfaceMesh.empty()
+    )
+    final_u = uncertainty_measure(final_mesh) if not final_mesh.is_empty else None
+    final_errors = (
+        surface_error(
+            final_mesh, obj, ignore_support=True, z_min=_metrics_z_min(scenario),
+            seed=scenario.seed,
+        )
+        if not final_mesh.is_empty
+        else None
+    )
+    first_contact = _finite_or_none(port("first_contact_time")[0])
+    after = [s for s in samples if first_contact is not None and s.time_s >= first_contact]
+    summary = {
+        "stop_reason": reason,
+        "travel_m": samples[-1].travel_m if samples else 0.0,
+        "sim_time_s": float(context.get_time()),
+        "n_points": int(gp.num_points),
+        "n_surface_points": int(np.sum(np.asarray(gp.values) == 0.0)),
+        "final_uncertainty": _finite_or_none(final_u) if final_u is not None else None,
+        "final_hausdorff_m": (
+            _finite_or_none(final_errors.hausdorff) if final_errors else None
+        ),
+        "final_p95_m": _finite_or_none(final_errors.p95) if final_errors else None,
+        "final_mean_distance_m": (
+            _finite_or_none(final_errors.mean) if final_errors else None
+        ),
+        "first_contact_time_s": first_contact,
+        "max_contact_force_n": float(port("max_contact_force")[0]),
+        "force_limit_n": scenario.controller.force_limit,
+        "contact_fraction": (
+            sum(s.in_contact for s in after) / len(after) if after else 0.0
+        ),
+        "wall_time_s": sim_wall + metric_wall,
+        "simulation_wall_time_s": sim_wall,
+        "metrics_wall_time_s": metric_wall,
+        "realtime_factor": float(context.get_time()) / sim_wall if sim_wall > 0 else 0.0,
+    }
+    record = {
+        "scenario": scenario_to_dict(scenario),
+        "samples": [dc.asdict(s) for s in samples],
+        "summary": summary,
+    }
+    _write_outputs(out, record, gp, final_mesh, meshcat)
+    return record
+
+
+def _write_outputs(out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat) -> None:
+    (out / "run.json").write_text(json.dumps(record, indent=1))
+    np.savez(
+        out / "data.npz",
+        points=np.asarray(gp.points),
+        targets=np.asarray(gp.values),
+    )
+    write_obj(out / "surface.obj", mesh)
+    from drake_tactile.plots import plot_run
+
+    plot_run(record, out)
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        (out / "meshcat.html").write_text(meshcat.StaticHtml())
+
+
+def write_obj(path: Path, mesh: SurfaceMesh) -> None:
+    """Writes a SurfaceMesh as a Wavefront .obj (empty file for an empty mesh)."""
+    with open(path, "w") as f:
+        f.write("# drake-tactile learned surface (GP zero level set)\n")
+        for v in mesh.vertices:
+            f.write(f"v {v[0]:.6f} {v[1]:.6f} {v[2]:.6f}\n")
+        for face in mesh.faces:
+            f.write(f"f {face[0] + 1} {face[1] + 1} {face[2] + 1}\n")

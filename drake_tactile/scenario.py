@@ -1,0 +1,319 @@
+"""Scenarios: the data that defines one exploration run.
+
+One dataclass per concern, a comment with the unit above every field, and
+defaults that run. Named scenarios live in ``scenarios/*.yaml`` and are loaded
+with :func:`pydrake.common.yaml.yaml_load_typed`, which rejects unknown keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load_typed
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded or does not make sense."""
+
+
+@dc.dataclass
+class ObjectConfig:
+    """The unknown object (see :mod:`drake_tactile.objects`)."""
+
+    # One of box, sphere, cylinder, ellipsoid, salad_bowl, mesh.
+    shape: str = "box"
+    # Object frame origin in world [m] (the shape's docstring says which point).
+    position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Box edge lengths [m].
+    size: list[float] | None = None
+    # Sphere / cylinder radius [m].
+    radius: float | None = None
+    # Cylinder / salad bowl height [m].
+    height: float | None = None
+    # Ellipsoid semi-axes [m].
+    radii: list[float] | None = None
+    # Salad bowl rim diameter [m].
+    diameter: float | None = None
+    # Salad bowl wall thickness [m].
+    wall_thickness: float | None = None
+    # Box / cylinder stand on a support plane (floor) instead of floating.
+    on_support: bool | None = None
+    # Watertight .obj/.stl file for shape "mesh" (relative to the scenario file).
+    path: str | None = None
+
+    def params(self) -> dict:
+        """The non-empty shape parameters, as keyword arguments."""
+        skip = {"shape"}
+        return {
+            f.name: getattr(self, f.name)
+            for f in dc.fields(self)
+            if f.name not in skip and getattr(self, f.name) is not None
+        }
+
+
+@dc.dataclass
+class RobotConfig:
+    """Which robot explores, and where it starts."""
+
+    # "cylinder" (the paper's 6-DoF simulation robot) or "pr2".
+    kind: str = "cylinder"
+    # Initial position of the tip (ball) centre in world [m].
+    initial_tip_position: list[float] = dc.field(
+        default_factory=lambda: [0.0, -0.45, 0.05]
+    )
+    # The only prior: the object lies somewhere along this direction (unit-less).
+    approach_direction: list[float] = dc.field(
+        default_factory=lambda: [0.0, 1.0, 0.0]
+    )
+    # PR2 only: torso lift joint position [m].
+    torso_height: float = 0.10
+    # PR2 only: base_footprint position in world [m] and yaw [rad].
+    base_position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    base_yaw: float = 0.0
+
+
+@dc.dataclass
+class SensorConfig:
+    """Tactile sensing (the paper: contact when the force exceeds 1 N)."""
+
+    # "contact_point" (the plant's contact point) or "wrist_force" (a wrist
+    # force/torque reading turned into a point on the known tip sphere).
+    mode: str = "contact_point"
+    # Contact is declared above this normal force [N].
+    force_threshold: float = 1.0
+
+
+@dc.dataclass
+class GpConfig:
+    """GP implicit surface, eqs. (1)-(7), and its surface extraction."""
+
+    # Kernel length scale l of eq. (7) [m].
+    length_scale: float = 0.2
+    # Observation noise sigma_n [-] (targets are 0/1).
+    noise_std: float = 0.3
+    # Prior mean m [-] ("most of space is empty").
+    prior_mean: float = 1.0
+    # Period of the data-collection / GP update loop [s] (the paper: 5 Hz).
+    update_period: float = 0.2
+    # Period of the (slower) surface extraction and metrics [s].
+    surface_period: float = 2.0
+    # Marching-cubes grid spacing [m].
+    surface_resolution: float = 0.02
+    # Workspace in which the surface is extracted: lower and upper corner [m].
+    workspace_lower: list[float] = dc.field(
+        default_factory=lambda: [-0.45, -0.45, -0.3]
+    )
+    workspace_upper: list[float] = dc.field(default_factory=lambda: [0.45, 0.45, 0.3])
+
+
+@dc.dataclass
+class StrategyConfig:
+    """Exploration strategy (section VI) and its acquisition function."""
+
+    # "greedy" (eq. 28) or "global" (eq. 29, receding horizon).
+    kind: str = "greedy"
+    # "variance" (eq. 9) or "normal_finding" (eq. 30).
+    acquisition: str = "variance"
+    # Greedy step length alpha of eq. (28) [m].
+    alpha: float = 0.04
+    # Desired normals for normal finding, visited in order [-].
+    desired_normals: list[list[float]] = dc.field(default_factory=list)
+    # A goal normal counts as found when a exceeds this for `converged_time`.
+    converged_value: float = 0.95
+    # [s]
+    converged_time: float = 1.0
+    # Range restriction (31)-(32): no exploration below this height [m]; None = off.
+    z_limit: float | None = None
+    # Penalty weight c of eq. (32) [1/m^2].
+    z_penalty: float = 100.0
+    # Global strategy: length of the planned path actually followed [m].
+    horizon: float = 0.10
+    # Global strategy: re-plan period [s].
+    replan_period: float = 1.0
+    # Global strategy: marching-cubes spacing of the planning mesh [m].
+    plan_resolution: float = 0.03
+
+
+@dc.dataclass
+class ControllerConfig:
+    """Task-space IK (17)-(19), joint PD (20)-(23) and the limit-force law."""
+
+    # Contact-keeping velocity reference along -n_F, eq. (11) [m/s].
+    push_speed: float = 0.02
+    # Weight of the contact-keeping velocity task [-].
+    push_weight: float = 1.0
+    # Tangent-plane stiffness k of eq. (14) [-] (task importance).
+    tangent_stiffness: float = 1.0
+    # Tangent-plane damping weight [-].
+    tangent_damping: float = 1.0
+    # Force at which the sideways step reaches full length [N].
+    gate_force: float = 1.5
+    # Posture task weights on translations / rotations (cylinder) [-].
+    posture_weight: float = 1e-4
+    posture_rotation_weight: float = 0.1
+    # Joint PD gains: translations [N/m, N s/m], rotations [N m/rad, N m s/rad].
+    kp_translation: float = 300.0
+    kd_translation: float = 100.0
+    kp_rotation: float = 20.0
+    kd_rotation: float = 1.0
+    # Compliance weight gamma of eq. (22) [-].
+    compliance: float = 1.0
+    # Limit-force law: normal force cap [N], gain, decay time [s].
+    force_limit: float = 3.0
+    limit_force_gain: float = 50.0
+    limit_force_decay_time: float = 0.2
+    # IK / task-space controller period [s] (the paper: 100 Hz).
+    period: float = 0.01
+
+
+@dc.dataclass
+class StopConfig:
+    """When a run ends: whichever comes first."""
+
+    # Path length of the tip [m].
+    max_travel: float = 8.0
+    # Simulated time [s].
+    max_sim_time: float = 300.0
+    # Uncertainty measure (8) below which the surface counts as explored [-].
+    min_uncertainty: float = 0.0
+
+
+@dc.dataclass
+class Scenario:
+    """Everything one exploration run needs."""
+
+    # A short name for reports.
+    name: str = "box_greedy"
+    # Seed for every random choice (metrics sampling, start jitter).
+    seed: int = 0
+    # Discrete plant time step [s].
+    time_step: float = 1e-3
+    # Standard deviation of a random offset of the start position [m].
+    start_jitter: float = 0.0
+    object: ObjectConfig = dc.field(default_factory=ObjectConfig)
+    robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    sensor: SensorConfig = dc.field(default_factory=SensorConfig)
+    gp: GpConfig = dc.field(default_factory=GpConfig)
+    strategy: StrategyConfig = dc.field(default_factory=StrategyConfig)
+    controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    stop: StopConfig = dc.field(default_factory=StopConfig)
+    # Directory relative paths in the scenario are resolved against.
+    base_dir: str = ""
+
+
+_ROBOTS = ("cylinder", "pr2")
+_STRATEGIES = ("greedy", "global")
+_ACQUISITIONS = ("variance", "normal_finding")
+_SENSOR_MODES = ("contact_point", "wrist_force")
+
+
+def scenario_names() -> list[str]:
+    """The scenarios shipped in ``scenarios/``."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Loads a shipped scenario by name, a YAML file by path, or a YAML string.
+
+    Raises ScenarioError with a one-line message for unknown names, unknown
+    keys and values that make no sense.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.exists():
+            raise ScenarioError(f"scenario file not found: {path}")
+        data, base_dir = path.read_text(), path.resolve().parent
+    elif (SCENARIO_DIR / f"{text}.yaml").exists():
+        data, base_dir = (SCENARIO_DIR / f"{text}.yaml").read_text(), SCENARIO_DIR
+    elif ":" in text:
+        data, base_dir = text, Path.cwd()
+    else:
+        raise ScenarioError(
+            f"unknown scenario '{text}'; shipped: {', '.join(scenario_names())}"
+        )
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=data)
+    except RuntimeError as e:
+        raise ScenarioError(f"bad scenario '{text}': {e}") from None
+    if not scenario.base_dir:
+        scenario.base_dir = str(base_dir)
+    validate_scenario(scenario)
+    return scenario
+
+
+def _check(condition: bool, message: str) -> None:
+    if not condition:
+        raise ScenarioError(message)
+
+
+def _finite_vector(values, size: int, what: str) -> None:
+    _check(
+        values is not None
+        and len(values) == size
+        and all(isinstance(v, (int, float)) and math.isfinite(v) for v in values),
+        f"{what} must be {size} finite numbers, got {values}",
+    )
+
+
+def validate_scenario(s: Scenario) -> None:
+    """Raises ScenarioError when a value is out of its meaningful range."""
+    _check(s.robot.kind in _ROBOTS, f"unknown robot '{s.robot.kind}'; use {_ROBOTS}")
+    _check(
+        s.strategy.kind in _STRATEGIES,
+        f"unknown strategy '{s.strategy.kind}'; use one of {', '.join(_STRATEGIES)}",
+    )
+    _check(
+        s.strategy.acquisition in _ACQUISITIONS,
+        f"unknown acquisition '{s.strategy.acquisition}'; use {_ACQUISITIONS}",
+    )
+    _check(
+        s.sensor.mode in _SENSOR_MODES,
+        f"unknown sensor mode '{s.sensor.mode}'; use {_SENSOR_MODES}",
+    )
+    _finite_vector(s.robot.initial_tip_position, 3, "robot.initial_tip_position")
+    _finite_vector(s.robot.approach_direction, 3, "robot.approach_direction")
+    _check(
+        math.hypot(*s.robot.approach_direction) > 0,
+        "robot.approach_direction must be nonzero",
+    )
+    _finite_vector(s.gp.workspace_lower, 3, "gp.workspace_lower")
+    _finite_vector(s.gp.workspace_upper, 3, "gp.workspace_upper")
+    _check(
+        all(a < b for a, b in zip(s.gp.workspace_lower, s.gp.workspace_upper)),
+        "gp.workspace_lower must be below gp.workspace_upper on every axis",
+    )
+    for what, value in [
+        ("time_step", s.time_step),
+        ("gp.length_scale", s.gp.length_scale),
+        ("gp.noise_std", s.gp.noise_std),
+        ("gp.update_period", s.gp.update_period),
+        ("gp.surface_period", s.gp.surface_period),
+        ("gp.surface_resolution", s.gp.surface_resolution),
+        ("strategy.alpha", s.strategy.alpha),
+        ("controller.force_limit", s.controller.force_limit),
+        ("controller.period", s.controller.period),
+        ("stop.max_travel", s.stop.max_travel),
+        ("stop.max_sim_time", s.stop.max_sim_time),
+    ]:
+        _check(
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+            f"{what} must be a positive number, got {value}",
+        )
+    if s.strategy.acquisition == "normal_finding":
+        _check(
+            len(s.strategy.desired_normals) > 0,
+            "normal_finding needs strategy.desired_normals",
+        )
+        for n in s.strategy.desired_normals:
+            _finite_vector(n, 3, "strategy.desired_normals entry")
+            _check(math.hypot(*n) > 0, "a desired normal must be nonzero")
+
+
+def scenario_to_dict(s: Scenario) -> dict:
+    """A plain-dict copy for run.json."""
+    return dc.asdict(s)

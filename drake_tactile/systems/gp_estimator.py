@@ -1,0 +1,128 @@
+"""The 5 Hz loop that turns tactile readings into a GP implicit surface."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from drake_tactile.gpis import GPImplicitSurface
+from drake_tactile.scenario import GpConfig
+from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+
+ON_SURFACE = 0.0
+FREE_SPACE = 1.0
+
+
+class GpSurfaceEstimator(LeafSystem):
+    """Collects one tactile point per tick and keeps the GP model, eqs. (1)-(7).
+
+    Every ``update_period`` (the paper: 0.2 s) it adds the contact point with
+    target 0 when ``in_contact`` is set, and otherwise the tip centre with
+    target 1 (free space). The model lives in abstract state as a cheap
+    copy-on-write snapshot (see :meth:`GPImplicitSurface.copy`); readers of
+    ``gp_model`` must never mutate it.
+
+    Every ``surface_period`` it extracts the zero level set (marching cubes)
+    and the uncertainty measure (8); ``uncertainty`` is NaN until a surface
+    exists.
+
+    .. pydrake_system::
+
+        name: GpSurfaceEstimator
+        input_ports:
+        - in_contact
+        - contact_point
+        - tip_position
+        output_ports:
+        - gp_model
+        - num_points
+        - has_surface
+        - surface_mesh
+        - uncertainty
+    """
+
+    def __init__(self, *, config: GpConfig):
+        super().__init__()
+        self._config = config
+        self._bounds = np.array([config.workspace_lower, config.workspace_upper])
+        self._in_contact = self.DeclareVectorInputPort("in_contact", 1)
+        self._contact_point = self.DeclareVectorInputPort("contact_point", 3)
+        self._tip_position = self.DeclareVectorInputPort("tip_position", 3)
+
+        model = GPImplicitSurface(
+            length_scale=config.length_scale,
+            noise_std=config.noise_std,
+            prior_mean=config.prior_mean,
+        )
+        self._model = self.DeclareAbstractState(AbstractValue.Make(model))
+        self._surface = self.DeclareAbstractState(
+            AbstractValue.Make((SurfaceMesh.empty(), float("nan")))
+        )
+        # [num_points, number of on-surface points]
+        self._counts = self.DeclareDiscreteState(2)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            config.update_period, 0.0, self._add_observation
+        )
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            config.surface_period, config.surface_period, self._extract
+        )
+        self.DeclareStateOutputPort("gp_model", self._model)
+        self.DeclareVectorOutputPort(
+            "num_points",
+            1,
+            lambda context, out: out.SetAtIndex(
+                0, context.get_discrete_state(self._counts).GetAtIndex(0)
+            ),
+            prerequisites_of_calc={self.discrete_state_ticket(self._counts)},
+        )
+        self.DeclareVectorOutputPort(
+            "has_surface",
+            1,
+            lambda context, out: out.SetAtIndex(
+                0, float(context.get_discrete_state(self._counts).GetAtIndex(1) > 0)
+            ),
+            prerequisites_of_calc={self.discrete_state_ticket(self._counts)},
+        )
+        self.DeclareAbstractOutputPort(
+            "surface_mesh",
+            lambda: AbstractValue.Make(SurfaceMesh.empty()),
+            lambda context, out: out.set_value(self._surface_value(context)[0]),
+            prerequisites_of_calc={self.abstract_state_ticket(self._surface)},
+        )
+        self.DeclareVectorOutputPort(
+            "uncertainty",
+            1,
+            lambda context, out: out.SetAtIndex(0, self._surface_value(context)[1]),
+            prerequisites_of_calc={self.abstract_state_ticket(self._surface)},
+        )
+
+    def _surface_value(self, context):
+        return context.get_abstract_state(self._surface).get_value()
+
+    def _add_observation(self, context, state):
+        if self._in_contact.Eval(context)[0] > 0.5:
+            point, target = self._contact_point.Eval(context), ON_SURFACE
+        else:
+            point, target = self._tip_position.Eval(context), FREE_SPACE
+        if not np.all(np.isfinite(point)):
+            raise ValueError(f"non-finite tactile observation {point}")
+        model = context.get_abstract_state(self._model).get_value().copy()
+        model.add(np.reshape(point, (1, 3)), np.array([target]))
+        state.get_mutable_abstract_state(self._model).set_value(model)
+        counts = context.get_discrete_state(self._counts).get_value().copy()
+        counts[0] += 1
+        counts[1] += target == ON_SURFACE
+        state.get_mutable_discrete_state(self._counts).set_value(counts)
+        return EventStatus.Succeeded()
+
+    def _extract(self, context, state):
+        if context.get_discrete_state(self._counts).GetAtIndex(1) == 0:
+            return EventStatus.DidNothing()
+        model = context.get_abstract_state(self._model).get_value()
+        mesh = extract_surface(
+            model, self._bounds, float(self._config.surface_resolution)
+        )
+        value = (mesh, uncertainty_measure(mesh) if not mesh.is_empty else np.nan)
+        state.get_mutable_abstract_state(self._surface).set_value(value)
+        return EventStatus.Succeeded()

@@ -1,0 +1,126 @@
+"""The 1 kHz joint PD with compliance projector and the limit-force law."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from drake_tactile.control.joint_pd import (
+    compliant_stiffness,
+    contact_compliance_direction,
+    pd_torque,
+)
+from drake_tactile.control.limit_force import (
+    LimitForceConfig,
+    limit_force_torque,
+    limit_force_update,
+)
+from drake_tactile.robots import RobotSpec
+from drake_tactile.scenario import ControllerConfig
+
+
+class JointPdLimitForceController(LeafSystem):
+    """u = Kp_hat (q* - q) + Kd (qdot* - qdot) + u_f - tau_g, eqs. (20)-(23).
+
+    - Kp_hat = P Kp_base P with P = I - gamma p p^T / p^T p and
+      p = J_pos^T n_F (21)-(23): compliance toward the object. Only the
+      stiffness is projected, not the damping (see docs/controller.md).
+    - u_f is the limit-force law (docs/controller.md): an integral state e,
+      advanced every ``time_step`` from the measured contact force, pulls
+      the tip back along the measured contact normal while the force
+      exceeds ``force_limit``; it is zero in free space, so nothing switches.
+    - tau_g cancels gravity on the robot when ``spec`` asks the controller to
+      compensate it (the cylinder robot); the PR2's counterbalance is a
+      separate system.
+
+    The torque is a stateless output port of the current state, so it runs
+    once per plant step with no extra delay (see drake_notes).
+
+    .. pydrake_system::
+
+        name: JointPdLimitForceController
+        input_ports:
+        - robot_state
+        - desired_state
+        - surface_normal
+        - contact_force
+        output_ports:
+        - actuation
+        - limit_force_state
+    """
+
+    def __init__(
+        self, *, plant, spec: RobotSpec, config: ControllerConfig, time_step: float
+    ):
+        super().__init__()
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        self._spec = spec
+        self._config = config
+        self._nq = plant.num_positions()
+        self._nv = plant.num_velocities()
+        self._tip_frame = spec.tip_body.body_frame()
+        self._world = plant.world_frame()
+        # Actuation u maps to generalized forces by B; B is a selection matrix.
+        self._B = plant.MakeActuationMatrix()
+        self._kp = np.asarray(spec.kp, dtype=float)
+        self._kd = np.asarray(spec.kd, dtype=float)
+        self._limit = LimitForceConfig(
+            force_limit=config.force_limit,
+            gain=config.limit_force_gain,
+            decay_time=config.limit_force_decay_time,
+        )
+        self._dt = float(time_step)
+
+        n = self._nq + self._nv
+        self._robot_state = self.DeclareVectorInputPort("robot_state", n)
+        self._desired_state = self.DeclareVectorInputPort("desired_state", n)
+        self._surface_normal = self.DeclareVectorInputPort("surface_normal", 3)
+        self._contact_force = self.DeclareVectorInputPort("contact_force", 3)
+        # [e, last measured contact normal (3)]
+        self._force_state = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, 1.0]))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update_force)
+        self.DeclareVectorOutputPort(
+            "actuation",
+            self._B.shape[1],
+            self._calc_actuation,
+            prerequisites_of_calc={
+                self._robot_state.ticket(),
+                self._desired_state.ticket(),
+                self._surface_normal.ticket(),
+                self.discrete_state_ticket(self._force_state),
+            },
+        )
+        self.DeclareStateOutputPort("limit_force_state", self._force_state)
+
+    def _update_force(self, context, discrete_state):
+        s = context.get_discrete_state(self._force_state).get_value()
+        f = self._contact_force.Eval(context)
+        magnitude = float(np.linalg.norm(f))
+        normal = f / magnitude if magnitude > 1e-6 else s[1:]
+        e = limit_force_update(s[0], magnitude, self._dt, self._limit)
+        discrete_state.get_mutable_vector(self._force_state).SetFromVector(
+            np.concatenate([[e], normal])
+        )
+        return EventStatus.Succeeded()
+
+    def _calc_actuation(self, context, output):
+        state = self._robot_state.Eval(context)
+        desired = self._desired_state.Eval(context)
+        q, v = state[: self._nq], state[self._nq :]
+        plant, ctx = self._plant, self._plant_context
+        plant.SetPositions(ctx, q)
+        J = plant.CalcJacobianTranslationalVelocity(
+            ctx, JacobianWrtVariable.kV, self._tip_frame, np.zeros(3),
+            self._world, self._world,
+        )
+        p = contact_compliance_direction(J, self._surface_normal.Eval(context))
+        kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
+        s = context.get_discrete_state(self._force_state).get_value()
+        u_f = limit_force_torque(s[0], J, s[1:], self._limit)
+        tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat,
+                        self._kd, u_f)
+        if self._spec.controller_gravity_compensation:
+            tau -= plant.CalcGravityGeneralizedForces(ctx)
+        output.SetFromVector(self._B.T @ tau)

@@ -1,0 +1,72 @@
+"""Run bookkeeping: the tip's path length and the peak contact force."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+
+class ExplorationMonitor(LeafSystem):
+    """Integrates the tip's path length and tracks the peak contact force.
+
+    Sampled every ``period`` (the plant step, so force peaks are not missed).
+    ``travel`` is the x axis of the paper's Fig. 3e/f. ``max_contact_force``
+    is the largest |F| seen from ``settle_time`` after the first contact
+    (the touchdown transient is excluded), and ``first_contact_time`` is NaN
+    until the force first exceeds ``contact_threshold``.
+
+    .. pydrake_system::
+
+        name: ExplorationMonitor
+        input_ports:
+        - tip_position
+        - contact_force
+        output_ports:
+        - travel
+        - max_contact_force
+        - first_contact_time
+    """
+
+    _TRAVEL, _LAST, _HAS_LAST, _MAX_FORCE, _FIRST = 0, slice(1, 4), 4, 5, 6
+
+    def __init__(
+        self, *, period: float, contact_threshold: float, settle_time: float = 0.5
+    ):
+        super().__init__()
+        self._threshold = float(contact_threshold)
+        self._settle = float(settle_time)
+        self._tip_position = self.DeclareVectorInputPort("tip_position", 3)
+        self._contact_force = self.DeclareVectorInputPort("contact_force", 3)
+        initial = np.zeros(7)
+        initial[self._FIRST] = np.nan
+        self._state = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        for name, index in [
+            ("travel", self._TRAVEL),
+            ("max_contact_force", self._MAX_FORCE),
+            ("first_contact_time", self._FIRST),
+        ]:
+            self.DeclareVectorOutputPort(
+                name,
+                1,
+                lambda c, out, i=index: out.SetAtIndex(
+                    0, c.get_discrete_state(self._state)[i]
+                ),
+                prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+            )
+
+    def _update(self, context, discrete_state):
+        s = context.get_discrete_state(self._state).get_value().copy()
+        x = self._tip_position.Eval(context)
+        if s[self._HAS_LAST] > 0.5:
+            s[self._TRAVEL] += float(np.linalg.norm(x - s[self._LAST]))
+        s[self._LAST] = x
+        s[self._HAS_LAST] = 1.0
+        force = float(np.linalg.norm(self._contact_force.Eval(context)))
+        t = context.get_time()
+        if np.isnan(s[self._FIRST]) and force > self._threshold:
+            s[self._FIRST] = t
+        if not np.isnan(s[self._FIRST]) and t >= s[self._FIRST] + self._settle:
+            s[self._MAX_FORCE] = max(s[self._MAX_FORCE], force)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(s)
+        return EventStatus.Succeeded()

@@ -1,0 +1,180 @@
+"""The exploration strategy: where to slide next (section VI)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from drake_tactile.acquisition import (
+    NormalFindingAcquisition,
+    RangeRestriction,
+    VarianceAcquisition,
+)
+from drake_tactile.scenario import StrategyConfig
+from drake_tactile.strategies import (
+    GlobalStrategy,
+    direction_along_path,
+    greedy_direction,
+)
+from drake_tactile.surface import extract_surface
+
+
+def make_acquisition(config: StrategyConfig, desired_normal=None):
+    """The acquisition of the scenario, with the range restriction (31) if set."""
+    if config.acquisition == "normal_finding":
+        base = NormalFindingAcquisition(desired_normal)
+    else:
+        base = VarianceAcquisition()
+    if config.z_limit is not None:
+        return RangeRestriction(base, z_limit=config.z_limit, c=config.z_penalty)
+    return base
+
+
+class ExplorationStrategy(LeafSystem):
+    """Outputs the exploration direction d that the controller projects (16).
+
+    - ``greedy``: every ``update_period`` the step d* of eq. (28), the
+      acquisition gradient projected on the estimated tangent plane with
+      length alpha, with the reversal guard of :func:`greedy_direction`.
+    - ``global``: every ``replan_period`` a Dijkstra path (29) on the current
+      surface mesh toward the acquisition's maximum, cut to ``horizon``
+      (receding horizon); d points from the tip to the path ``alpha`` ahead.
+
+    With the normal-finding acquisition (30) the desired normals are visited
+    in order: a goal counts as found once a > ``converged_value`` for
+    ``converged_time``; then the next one becomes active. ``goal_index`` is
+    the active goal (equal to the number of goals once all are found) and
+    ``acquisition_value`` the acquisition at the contact point.
+
+    .. pydrake_system::
+
+        name: ExplorationStrategy
+        input_ports:
+        - gp_model
+        - has_surface
+        - in_contact
+        - contact_point
+        output_ports:
+        - direction
+        - acquisition_value
+        - goal_index
+    """
+
+    def __init__(self, *, config: StrategyConfig, update_period: float, workspace):
+        super().__init__()
+        self._config = config
+        self._workspace = np.asarray(workspace, dtype=float).reshape(2, 3)
+        goals = [np.asarray(n, float) for n in config.desired_normals]
+        if config.acquisition == "normal_finding":
+            self._acquisitions = [make_acquisition(config, n) for n in goals]
+        else:
+            self._acquisitions = [make_acquisition(config)]
+        self._gp_model = self.DeclareAbstractInputPort(
+            "gp_model", AbstractValue.Make(object())
+        )
+        self._has_surface = self.DeclareVectorInputPort("has_surface", 1)
+        self._in_contact = self.DeclareVectorInputPort("in_contact", 1)
+        self._contact_point = self.DeclareVectorInputPort("contact_point", 3)
+
+        # [d (3), acquisition value, goal index, time above threshold]
+        self._state = self.DeclareDiscreteState(6)
+        self._path = self.DeclareAbstractState(AbstractValue.Make(np.zeros((0, 3))))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(update_period, 0.0, self._update)
+        self._update_period = update_period
+        if config.kind == "global":
+            self._planners = [
+                GlobalStrategy(a, horizon=config.horizon) for a in self._acquisitions
+            ]
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                config.replan_period, 0.0, self._replan
+            )
+        self.DeclareVectorOutputPort(
+            "direction",
+            3,
+            self._calc_direction,
+            prerequisites_of_calc={
+                self.discrete_state_ticket(self._state),
+                self.abstract_state_ticket(self._path),
+                self._contact_point.ticket(),
+            },
+        )
+        self.DeclareVectorOutputPort(
+            "acquisition_value",
+            1,
+            lambda c, out: out.SetAtIndex(0, c.get_discrete_state(self._state)[3]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+        )
+        self.DeclareVectorOutputPort(
+            "goal_index",
+            1,
+            lambda c, out: out.SetAtIndex(0, c.get_discrete_state(self._state)[4]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+        )
+
+    @property
+    def num_goals(self) -> int:
+        return len(self._acquisitions)
+
+    def _active(self, goal: int):
+        return self._acquisitions[min(goal, len(self._acquisitions) - 1)]
+
+    def _update(self, context, state):
+        if self._has_surface.Eval(context)[0] < 0.5:
+            return EventStatus.DidNothing()
+        gp = self._gp_model.Eval(context)
+        x = self._contact_point.Eval(context)
+        s = context.get_discrete_state(self._state).get_value().copy()
+        goal = int(s[4])
+        acquisition = self._active(goal)
+        value, gradient = acquisition.value_and_gradient(gp, x)
+        s[3] = float(value[0])
+        if self._config.kind == "greedy":
+            previous = s[:3] if np.any(s[:3]) else None
+            normal = gp.normal(x)[0]
+            s[:3] = greedy_direction(normal, gradient[0], self._config.alpha, previous)
+        if self._config.acquisition == "normal_finding" and goal < self.num_goals:
+            in_contact = self._in_contact.Eval(context)[0] > 0.5
+            if in_contact and s[3] > self._config.converged_value:
+                s[5] += self._update_period
+            else:
+                s[5] = 0.0
+            if s[5] >= self._config.converged_time - 1e-9:
+                s[4] = goal + 1
+                s[5] = 0.0
+                if goal + 1 >= self.num_goals:
+                    s[:3] = 0.0  # all goals found: hold still on the last one
+        state.get_mutable_discrete_state(self._state).set_value(s)
+        return EventStatus.Succeeded()
+
+    def _replan(self, context, state):
+        if self._has_surface.Eval(context)[0] < 0.5:
+            return EventStatus.DidNothing()
+        gp = self._gp_model.Eval(context)
+        mesh = extract_surface(
+            gp, self._workspace, float(self._config.plan_resolution), with_variance=False
+        )
+        if mesh.is_empty:
+            return EventStatus.DidNothing()
+        x = self._contact_point.Eval(context)
+        goal = int(context.get_discrete_state(self._state)[4])
+        planner = self._planners[min(goal, len(self._planners) - 1)]
+        path = planner.plan(gp, mesh, x)
+        state.get_mutable_abstract_state(self._path).set_value(
+            planner.receding_horizon(path, self._config.horizon)
+        )
+        return EventStatus.Succeeded()
+
+    def _calc_direction(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        if self._config.kind == "global":
+            path = context.get_abstract_state(self._path).get_value()
+            if len(path) >= 2 and int(s[4]) < self.num_goals:
+                x = self._contact_point.Eval(context)
+                d = direction_along_path(path, x, self._config.alpha)
+                norm = np.linalg.norm(d)
+                output.SetFromVector(d * (self._config.alpha / norm) if norm > 0 else d)
+                return
+            output.SetFromVector(np.zeros(3))
+            return
+        output.SetFromVector(s[:3])

@@ -1,0 +1,173 @@
+"""The 100 Hz task-space controller: the GP-parameterised tasks and IK (V-A/B)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from drake_tactile.control.ik import solve_ik
+from drake_tactile.control.tasks import (
+    contact_velocity_task,
+    force_gate,
+    joint_limit_task,
+    pointing_task,
+    posture_task,
+    projected_reference,
+    tangent_position_task,
+)
+from drake_tactile.robots import RobotSpec
+from drake_tactile.scenario import ControllerConfig
+
+
+class TaskSpaceController(LeafSystem):
+    """Solves the IK (17)-(19) for q*, qdot* every ``period`` (the paper: 100 Hz).
+
+    Tasks, all parameterised by the GP normal n_F evaluated at the tip at
+    100 Hz:
+
+    - contact keeping (11): velocity ``push_speed`` along -n_F;
+    - tangent-plane position task (12)-(14) toward the projected reference
+      (16) x + P_n (g d), where d is the strategy's direction and the force
+      gate g = clip(|F| / gate_force, 0, 1) shortens the sideways step when
+      the contact is light (no switching);
+    - a posture task (the paper's regulariser, y_ref = q0);
+    - the robot's optional pointing and joint-limit tasks.
+
+    Before the first contact (``has_surface`` = 0) n_F is undefined; the
+    controller then pushes along ``approach_direction``, the only prior the
+    paper allows. Joints outside ``spec.controlled`` are held at their
+    nominal values. ``surface_normal`` is the n_F used, for the compliance
+    projector (23) of the joint controller.
+
+    .. pydrake_system::
+
+        name: TaskSpaceController
+        input_ports:
+        - robot_state
+        - gp_model
+        - has_surface
+        - direction
+        - contact_force
+        output_ports:
+        - desired_state
+        - surface_normal
+    """
+
+    def __init__(
+        self,
+        *,
+        plant,
+        spec: RobotSpec,
+        config: ControllerConfig,
+        approach_direction,
+    ):
+        super().__init__()
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        self._spec = spec
+        self._config = config
+        self._nq = plant.num_positions()
+        self._nv = plant.num_velocities()
+        if self._nq != self._nv:
+            raise ValueError("TaskSpaceController needs qdot = v (no free bodies)")
+        approach = np.asarray(approach_direction, dtype=float)
+        self._approach = approach / np.linalg.norm(approach)
+        self._tip_frame = spec.tip_body.body_frame()
+        self._world = plant.world_frame()
+        self._cols = np.asarray(spec.controlled, dtype=int)
+
+        self._robot_state = self.DeclareVectorInputPort(
+            "robot_state", self._nq + self._nv
+        )
+        self._gp_model = self.DeclareAbstractInputPort(
+            "gp_model", AbstractValue.Make(object())
+        )
+        self._has_surface = self.DeclareVectorInputPort("has_surface", 1)
+        self._direction = self.DeclareVectorInputPort("direction", 3)
+        self._contact_force = self.DeclareVectorInputPort("contact_force", 3)
+
+        x0 = np.concatenate([spec.q_nominal, np.zeros(self._nv)])
+        self._desired = self.DeclareDiscreteState(x0)
+        self._normal = self.DeclareDiscreteState(-self._approach)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
+        self.DeclareStateOutputPort("desired_state", self._desired)
+        self.DeclareStateOutputPort("surface_normal", self._normal)
+
+    def _kinematics(self, q):
+        plant, ctx = self._plant, self._plant_context
+        plant.SetPositions(ctx, q)
+        x = plant.CalcPointsPositions(
+            ctx, self._tip_frame, np.zeros(3), self._world
+        ).reshape(3)
+        J = plant.CalcJacobianTranslationalVelocity(
+            ctx, JacobianWrtVariable.kV, self._tip_frame, np.zeros(3),
+            self._world, self._world,
+        )
+        return x, J
+
+    def _update(self, context, discrete_state):
+        spec, c = self._spec, self._config
+        state = self._robot_state.Eval(context)
+        q = state[: self._nq]
+        x, J = self._kinematics(q)
+        cols = self._cols
+        Jc = J[:, cols]
+        qc = q[cols]
+
+        exploring = self._has_surface.Eval(context)[0] > 0.5
+        n = context.get_discrete_state(self._normal).get_value().copy()
+        step = np.zeros(3)
+        if exploring:
+            gp = self._gp_model.Eval(context)
+            g = gp.normal(x)[0]
+            if np.linalg.norm(g) > 0.5:
+                n = g
+            force = float(np.linalg.norm(self._contact_force.Eval(context)))
+            step = force_gate(force, c.gate_force) * self._direction.Eval(context)
+        else:
+            n = -self._approach
+
+        tasks = [
+            contact_velocity_task(x, Jc, n, c.push_speed, c.push_weight),
+            tangent_position_task(
+                x,
+                Jc,
+                n,
+                projected_reference(x, n, step),
+                c.tangent_stiffness,
+                c.tangent_damping,
+            ),
+            posture_task(qc, qc, spec.posture_stiffness, spec.posture_damping),
+        ]
+        if spec.pointing is not None:
+            tasks.append(self._pointing_task(q, n, cols))
+        if spec.joint_limit_weight > 0:
+            tasks.append(
+                joint_limit_task(
+                    qc,
+                    spec.lower,
+                    spec.upper,
+                    spec.joint_limit_margin,
+                    spec.joint_limit_weight,
+                )
+            )
+        q_star_c, qdot_star_c = solve_ik(tasks, qc)
+
+        desired = np.concatenate([spec.q_nominal, np.zeros(self._nv)])
+        desired[cols] = q_star_c
+        desired[self._nq + cols] = qdot_star_c
+        discrete_state.get_mutable_vector(self._desired).SetFromVector(desired)
+        discrete_state.get_mutable_vector(self._normal).SetFromVector(n)
+        return EventStatus.Succeeded()
+
+    def _pointing_task(self, q, n, cols):
+        p = self._spec.pointing
+        plant, ctx = self._plant, self._plant_context
+        R = p.frame.CalcPoseInWorld(ctx).rotation().matrix()
+        J_w = plant.CalcJacobianAngularVelocity(
+            ctx, JacobianWrtVariable.kV, p.frame, self._world, self._world
+        )[:, cols]
+        target = n if p.follow_normal else p.target_axis
+        return pointing_task(R, J_w, p.tool_axis, target, p.weight, p.damping)

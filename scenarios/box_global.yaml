@@ -1,0 +1,25 @@
+# The paper's simulation (section VII-A): a 6-DoF cylinder robot slides over a
+# 50 x 50 x 25 cm box held in free space, global strategy (29) on the variance (9).
+name: box_global
+seed: 0
+object:
+  shape: box
+  size: [0.5, 0.5, 0.25]
+  position: [0.0, 0.0, 0.0]
+robot:
+  kind: cylinder
+  # Start 15 cm off the -y face; the only prior is "the object lies along +y".
+  initial_tip_position: [0.05, -0.42, 0.03]
+  approach_direction: [0.0, 1.0, 0.0]
+strategy:
+  kind: global
+  acquisition: variance
+  alpha: 0.04
+gp:
+  workspace_lower: [-0.45, -0.45, -0.3]
+  workspace_upper: [0.45, 0.45, 0.3]
+  surface_resolution: 0.025
+  surface_period: 2.0
+stop:
+  max_travel: 8.0
+  max_sim_time: 400.0

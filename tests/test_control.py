@@ -1,0 +1,566 @@
+"""Tests of the pure control math: tasks (11)-(16), IK (17)-(19), PD (20)-(23),
+and the limit-force law (V-C)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_tactile.control.ik import solve_ik
+from drake_tactile.control.joint_pd import (
+    compliance_projector,
+    compliant_stiffness,
+    contact_compliance_direction,
+    pd_torque,
+)
+from drake_tactile.control.limit_force import (
+    LimitForceConfig,
+    limit_force_pull,
+    limit_force_torque,
+    limit_force_update,
+)
+from drake_tactile.control.tasks import (
+    BASIS_SINGULAR_DIRECTION,
+    Task,
+    contact_velocity_task,
+    force_gate,
+    joint_limit_task,
+    pointing_task,
+    posture_task,
+    projected_reference,
+    tangent_basis,
+    tangent_position_task,
+    tangent_projector,
+    tangent_stiffness,
+)
+
+
+def random_units(rng, m):
+    v = rng.normal(size=(m, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+# ---------------------------------------------------------------------------
+# A planar 3R arm in the world xy-plane (tip position, Jacobian)
+
+LINKS = np.array([0.5, 0.4, 0.3])
+
+
+def arm_position(q):
+    angles = np.cumsum(q)
+    return np.array([LINKS @ np.cos(angles), LINKS @ np.sin(angles), 0.0])
+
+
+def arm_jacobian(q):
+    angles = np.cumsum(q)
+    J = np.zeros((3, 3))
+    for j in range(3):
+        J[0, j] = -(LINKS[j:] @ np.sin(angles[j:]))
+        J[1, j] = LINKS[j:] @ np.cos(angles[j:])
+    return J
+
+
+def numeric_jacobian(f, q, h=1e-6):
+    cols = [(f(q + h * e) - f(q - h * e)) / (2 * h) for e in np.eye(q.size)]
+    return np.column_stack(cols)
+
+
+def test_arm_jacobian_matches_finite_differences():
+    q = np.array([0.3, -0.7, 1.1])
+    np.testing.assert_allclose(
+        arm_jacobian(q), numeric_jacobian(arm_position, q), atol=1e-8
+    )
+
+
+# ---------------------------------------------------------------------------
+# Tangent basis, projector, stiffness, reference
+
+
+def test_tangent_basis_orthonormal_right_handed():
+    rng = np.random.default_rng(0)
+    normals = np.vstack(
+        [
+            random_units(rng, 500),
+            np.eye(3),
+            -np.eye(3),
+            BASIS_SINGULAR_DIRECTION,
+            BASIS_SINGULAR_DIRECTION + 1e-7,
+            -BASIS_SINGULAR_DIRECTION,
+        ]
+    )
+    for n in normals:
+        V = tangent_basis(3.7 * n)  # scale must not matter
+        np.testing.assert_allclose(V.T @ V, np.eye(3), atol=1e-12)
+        assert np.linalg.det(V) == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_allclose(V[:, 0], n / np.linalg.norm(n), atol=1e-12)
+        np.testing.assert_allclose(np.cross(V[:, 0], V[:, 1]), V[:, 2], atol=1e-12)
+
+
+def test_tangent_basis_is_deterministic_and_continuous_away_from_singularity():
+    rng = np.random.default_rng(1)
+    for n in random_units(rng, 200):
+        if n @ BASIS_SINGULAR_DIRECTION > 0.99:
+            continue
+        V = tangent_basis(n)
+        np.testing.assert_array_equal(V, tangent_basis(n.copy()))
+        dn = 1e-6 * rng.normal(size=3)
+        assert np.abs(tangent_basis(n + dn) - V).max() < 1e-4
+    # Including the axis directions (box faces), the continuous region.
+    for n in np.vstack([np.eye(3), -np.eye(3)]):
+        assert np.abs(tangent_basis(n + 1e-7) - tangent_basis(n)).max() < 1e-5
+
+
+def test_tangent_basis_rejects_zero_normal():
+    with pytest.raises(ValueError):
+        tangent_basis(np.zeros(3))
+
+
+def test_tangent_projector_idempotent_symmetric_and_kills_n():
+    rng = np.random.default_rng(2)
+    for n in random_units(rng, 50):
+        P = tangent_projector(2.0 * n)
+        np.testing.assert_allclose(P @ P, P, atol=1e-12)
+        np.testing.assert_allclose(P, P.T, atol=0)
+        np.testing.assert_allclose(P @ n, 0.0, atol=1e-12)
+        assert np.trace(P) == pytest.approx(2.0)
+
+
+def test_tangent_stiffness_eigen_structure_matches_eq_12_to_14():
+    rng = np.random.default_rng(3)
+    k = 250.0
+    for n in random_units(rng, 50):
+        K = tangent_stiffness(n, k)
+        w, U = np.linalg.eigh(K)
+        np.testing.assert_allclose(w, [0.0, k, k], atol=1e-9)
+        assert abs(U[:, 0] @ n) == pytest.approx(1.0, abs=1e-9)
+        V = tangent_basis(n)
+        np.testing.assert_allclose(K, V @ np.diag([0.0, k, k]) @ V.T, atol=1e-9)
+
+
+def test_projected_reference_on_tangent_plane_and_clipped():
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=3)
+    for n in random_units(rng, 50):
+        d = rng.normal(size=3)
+        x_ref = projected_reference(x, n, d)
+        assert (x_ref - x) @ n == pytest.approx(0.0, abs=1e-12)
+        np.testing.assert_allclose(x_ref - x, d - (d @ n) * n, atol=1e-12)
+        x_ref = projected_reference(x, n, 10.0 * d, max_step=0.01)
+        step = x_ref - x
+        assert np.linalg.norm(step) == pytest.approx(0.01)
+        assert step @ n == pytest.approx(0.0, abs=1e-12)
+        # Direction of the projected step kept.
+        proj = d - (d @ n) * n
+        assert step @ proj / (np.linalg.norm(proj) * 0.01) == pytest.approx(1.0)
+    # A short step is not lengthened.
+    n = np.array([0.0, 0.0, 1.0])
+    x_ref = projected_reference(x, n, [0.001, 0.0, 0.5], max_step=0.01)
+    np.testing.assert_allclose(x_ref - x, [0.001, 0.0, 0.0], atol=1e-15)
+
+
+def test_force_gate():
+    assert force_gate(-1.0, 1.5) == 0.0
+    assert force_gate(0.75, 1.5) == pytest.approx(0.5)
+    assert force_gate(9.0, 1.5) == 1.0
+
+
+# ---------------------------------------------------------------------------
+# Task Jacobians against finite differences
+
+
+def test_contact_task_jacobian_matches_finite_differences():
+    n = np.array([0.6, 0.8, 0.0])  # held fixed over the step
+    q = np.array([0.2, 0.9, -0.4])
+    task = contact_velocity_task(
+        arm_position(q), arm_jacobian(q), n, push_speed=0.02, weight=3.0
+    )
+    fd = numeric_jacobian(lambda qq: np.array([-(n @ arm_position(qq))]), q)
+    np.testing.assert_allclose(task.jacobian, fd, atol=1e-8)
+    assert task.value[0] == pytest.approx(-(n @ arm_position(q)))
+    assert task.position_ref is None
+    np.testing.assert_allclose(task.velocity_ref, [0.02])
+    np.testing.assert_allclose(task.damping, [[3.0]])
+
+
+def rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def zyx_rotation(q):
+    return rot_z(q[0]) @ rot_y(q[1]) @ rot_x(q[2])
+
+
+def zyx_angular_jacobian(q):
+    """World angular velocity of R = Rz(q0) Ry(q1) Rx(q2) per joint rate."""
+    ez, ey, ex = np.eye(3)[2], np.eye(3)[1], np.eye(3)[0]
+    return np.column_stack([ez, rot_z(q[0]) @ ey, rot_z(q[0]) @ rot_y(q[1]) @ ex])
+
+
+def test_pointing_task_jacobian_matches_finite_differences():
+    tool_axis = np.array([1.0, 0.0, 0.0])  # PR2 palm x axis
+    q = np.array([0.4, 1.2, -0.3])
+    task = pointing_task(
+        zyx_rotation(q), zyx_angular_jacobian(q), tool_axis, [0, 0, -1], 5.0, 0.5
+    )
+    fd = numeric_jacobian(lambda qq: zyx_rotation(qq) @ tool_axis, q)
+    np.testing.assert_allclose(task.jacobian, fd, atol=1e-8)
+    np.testing.assert_allclose(task.value, zyx_rotation(q) @ tool_axis)
+    np.testing.assert_allclose(task.position_ref, [0, 0, -1])
+
+
+def test_pointing_task_ik_step_reduces_tilt():
+    tool_axis = np.array([1.0, 0.0, 0.0])
+    target = np.array([0.0, 0.0, -1.0])
+    q = np.array([0.4, 1.2, -0.3])  # pitch 1.2 rad: x axis tilted from down
+    for _ in range(20):
+        task = pointing_task(
+            zyx_rotation(q), zyx_angular_jacobian(q), tool_axis, target, 1.0, 1.0
+        )
+        q, _ = solve_ik([task, posture_task(q, q, 1e-3, 1e-3)], q)
+    assert zyx_rotation(q) @ tool_axis @ target == pytest.approx(1.0, abs=1e-6)
+
+
+def test_joint_limit_task_inert_inside_and_pushing_near_limits():
+    lower = np.array([-1.0, -2.0, -np.inf, 0.0])
+    upper = np.array([1.0, 2.0, np.inf, 0.31])
+    margin = np.array([0.1, 0.1, 0.1, 0.02])
+    inside = np.array([0.0, 1.5, 7.0, 0.1])
+    task = joint_limit_task(inside, lower, upper, margin, weight=10.0)
+    assert task.dim == 3  # continuous joint 2 ignored
+    np.testing.assert_array_equal(task.jacobian[:, 2], 0.0)
+    np.testing.assert_array_equal(task.stiffness, 0.0)
+    np.testing.assert_allclose(task.position_ref - task.value, 0.0)
+
+    near = np.array([0.95, -1.95, 7.0, 0.30])  # in the margin bands
+    task = joint_limit_task(near, lower, upper, margin, weight=10.0)
+    residual = task.position_ref - task.value
+    assert residual[0] < 0 and residual[1] > 0 and residual[2] < 0
+    np.testing.assert_allclose(np.diag(task.stiffness), 10.0 * 0.25, rtol=1e-12)
+    # Beyond the hard limit the weight keeps growing.
+    beyond = joint_limit_task(np.array([1.05, 0, 0, 0.1]), lower, upper, margin, 10.0)
+    assert beyond.stiffness[0, 0] > 10.0
+
+    # In the IK, q* moves back inside relative to q0 (posture alone: stays).
+    q0 = near
+    posture = posture_task(q0, q0, 1e-2, 1e-2)
+    q_star, _ = solve_ik([posture, task], q0)
+    assert q_star[0] < q0[0] and q_star[1] > q0[1] and q_star[3] < q0[3]
+    assert q_star[2] == pytest.approx(q0[2])
+
+
+def test_joint_limit_task_continuous_at_band_edge():
+    lower, upper, margin = np.array([-1.0]), np.array([1.0]), 0.1
+    edge = 0.9
+    a = joint_limit_task([edge - 1e-9], lower, upper, margin, 10.0)
+    b = joint_limit_task([edge + 1e-9], lower, upper, margin, 10.0)
+    assert abs(a.stiffness[0, 0] - b.stiffness[0, 0]) < 1e-12
+    assert abs((a.position_ref - a.value)[0] - (b.position_ref - b.value)[0]) < 1e-8
+
+
+# ---------------------------------------------------------------------------
+# IK (17)-(19)
+
+
+def psd_sqrt(K):
+    w, U = np.linalg.eigh(K)
+    return U @ np.diag(np.sqrt(np.clip(w, 0.0, None))) @ U.T
+
+
+def random_task(rng, nq, d, with_position=True, with_velocity=True):
+    J = rng.normal(size=(d, nq))
+    L = rng.normal(size=(d, d))
+    M = rng.normal(size=(d, d))
+    return Task(
+        jacobian=J,
+        value=rng.normal(size=d),
+        position_ref=rng.normal(size=d) if with_position else None,
+        velocity_ref=rng.normal(size=d) if with_velocity else None,
+        stiffness=L @ L.T,
+        damping=M @ M.T,
+    )
+
+
+def lstsq_reference(tasks, q0):
+    """Independent solution of (17): stack sqrt(K)-weighted rows."""
+    rows_p, rhs_p, rows_d, rhs_d = [], [], [], []
+    for t in tasks:
+        if t.position_ref is not None:
+            S = psd_sqrt(t.stiffness)
+            # phi(q) ~ value + J (q - q0): residual J q - (y_ref - value + J q0)
+            rows_p.append(S @ t.jacobian)
+            rhs_p.append(S @ (t.position_ref - t.value + t.jacobian @ q0))
+        S = psd_sqrt(t.damping)
+        ydot = t.velocity_ref if t.velocity_ref is not None else np.zeros(t.dim)
+        rows_d.append(S @ t.jacobian)
+        rhs_d.append(S @ ydot)
+    q = np.linalg.lstsq(np.vstack(rows_p), np.concatenate(rhs_p), rcond=None)[0]
+    qd = np.linalg.lstsq(np.vstack(rows_d), np.concatenate(rhs_d), rcond=None)[0]
+    return q, qd
+
+
+def test_solve_ik_matches_weighted_least_squares():
+    rng = np.random.default_rng(5)
+    for trial in range(30):
+        nq = int(rng.integers(2, 9))
+        q0 = rng.normal(size=nq)
+        tasks = [
+            random_task(
+                rng,
+                nq,
+                int(rng.integers(1, 4)),
+                with_position=bool(k % 2),
+                with_velocity=bool(k % 3),
+            )
+            for k in range(int(rng.integers(1, 5)))
+        ]
+        tasks.append(
+            posture_task(
+                q0,
+                rng.normal(size=nq),
+                rng.uniform(0.1, 1, nq),
+                rng.uniform(0.1, 1, nq),
+            )
+        )
+        q_star, qdot_star = solve_ik(tasks, q0)
+        q_ref, qd_ref = lstsq_reference(tasks, q0)
+        np.testing.assert_allclose(q_star, q_ref, rtol=1e-7, atol=1e-9, err_msg=trial)
+        np.testing.assert_allclose(qdot_star, qd_ref, rtol=1e-7, atol=1e-9)
+
+
+def test_solve_ik_realises_task_velocity_with_tiny_posture():
+    q0 = np.array([0.2, 0.9, -0.4])
+    J = arm_jacobian(q0)
+    # Full-rank 3-D velocity task (the planar arm is rank 2 in xyz; use x, y
+    # and the last joint angle sum as the third coordinate).
+    J3 = np.vstack([J[:2], np.ones(3)])
+    ydot = np.array([0.05, -0.02, 0.3])
+    task = Task(J3, np.zeros(3), None, ydot, np.zeros((3, 3)), np.eye(3))
+    posture = posture_task(q0, q0, 1e-3, 1e-9)
+    _, qdot_star = solve_ik([task, posture], q0)
+    np.testing.assert_allclose(J3 @ qdot_star, ydot, atol=1e-7)
+
+
+def test_exploration_tasks_move_tangentially_and_push_along_normal():
+    q0 = np.array([0.2, 0.9, -0.4])
+    x, J = arm_position(q0), arm_jacobian(q0)
+    Jp = J[:2]  # planar arm: work in the xy-plane, 2-D tasks and a 2-D normal
+    n = np.array([0.6, 0.8, 0.0])
+    d = np.array([0.3, 0.1, 0.0])
+    x_ref = projected_reference(x, n, d, max_step=0.01)
+    tangent = tangent_position_task(x, J, n, x_ref, k_p=300.0, k_d=100.0)
+    contact = contact_velocity_task(x, J, n, push_speed=0.02, weight=1.0)
+    posture = posture_task(q0, q0, 1e-6, 1e-6)
+    q_star, qdot_star = solve_ik([tangent, contact, posture], q0)
+    t = np.array([-0.8, 0.6, 0.0])
+    # Linearised tangential displacement reaches the reference.
+    assert t[:2] @ (Jp @ (q_star - q0)) == pytest.approx(t @ (x_ref - x), rel=1e-4)
+    # Velocity: push toward the object along -n, no tangential velocity.
+    assert -(n[:2] @ (Jp @ qdot_star)) == pytest.approx(0.02, rel=1e-4)
+    assert t[:2] @ (Jp @ qdot_star) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_solve_ik_raises_without_posture_task():
+    q0 = np.zeros(3)
+    J = arm_jacobian(np.array([0.2, 0.9, -0.4]))
+    n = np.array([0.6, 0.8, 0.0])
+    tasks = [tangent_position_task(np.zeros(3), J, n, np.ones(3), 300.0, 100.0)]
+    with pytest.raises(ValueError, match="posture"):
+        solve_ik(tasks, q0)
+    with pytest.raises(ValueError, match="columns"):
+        solve_ik([posture_task(np.zeros(2), np.zeros(2), 1.0, 1.0)], q0)
+
+
+# ---------------------------------------------------------------------------
+# Joint PD (20)-(23)
+
+
+def test_compliance_projector_properties():
+    rng = np.random.default_rng(6)
+    p = rng.normal(size=6)
+    P1 = compliance_projector(p, 1.0)
+    np.testing.assert_allclose(P1 @ P1, P1, atol=1e-12)
+    np.testing.assert_allclose(P1, P1.T, atol=0)
+    for gamma in (0.0, 0.3, 1.0):
+        P = compliance_projector(p, gamma)
+        np.testing.assert_allclose(P @ p, (1.0 - gamma) * p, atol=1e-12)
+        w = rng.normal(size=6)
+        w -= (w @ p) / (p @ p) * p
+        np.testing.assert_allclose(P @ w, w, atol=1e-12)
+    np.testing.assert_array_equal(compliance_projector(np.zeros(4), 1.0), np.eye(4))
+    with pytest.raises(ValueError):
+        compliance_projector(p, 1.5)
+
+
+def test_compliant_stiffness_vector_and_matrix_agree():
+    rng = np.random.default_rng(7)
+    p = rng.normal(size=5)
+    k = rng.uniform(10, 100, size=5)
+    K_vec = compliant_stiffness(k, p, 0.7)
+    K_mat = compliant_stiffness(np.diag(k), p, 0.7)
+    np.testing.assert_allclose(K_vec, K_mat, atol=1e-12)
+    P = compliance_projector(p, 0.7)
+    np.testing.assert_allclose(K_vec, P @ np.diag(k) @ P, atol=1e-12)
+    # gamma = 1: no stiffness along p.
+    np.testing.assert_allclose(compliant_stiffness(k, p, 1.0) @ p, 0.0, atol=1e-10)
+
+
+def test_contact_compliance_direction():
+    J = np.arange(12.0).reshape(3, 4)
+    n = np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(contact_compliance_direction(J, n), J[1])
+
+
+def test_pd_torque_by_hand():
+    # p = (1, 0), gamma = 0.5 -> P = diag(0.5, 1); Kp_base = diag(100, 200)
+    # -> Kp_hat = diag(25, 200).
+    kp_hat = compliant_stiffness([100.0, 200.0], np.array([2.0, 0.0]), 0.5)
+    np.testing.assert_allclose(kp_hat, np.diag([25.0, 200.0]))
+    u = pd_torque(
+        q_star=[1.0, 2.0],
+        q=[0.5, 2.1],
+        qdot_star=[0.1, 0.0],
+        qdot=[0.0, 0.2],
+        kp_hat=kp_hat,
+        kd=[10.0, 5.0],
+        u_f=[0.3, -0.4],
+    )
+    # 25*0.5 + 10*0.1 + 0.3 = 13.8 ; 200*(-0.1) + 5*(-0.2) - 0.4 = -21.4
+    np.testing.assert_allclose(u, [13.8, -21.4])
+    u = pd_torque(
+        [1.0, 2.0], [0.5, 2.1], [0.1, 0.0], [0.0, 0.2], kp_hat, np.diag([10.0, 5.0])
+    )
+    np.testing.assert_allclose(u, [13.5, -21.0])
+
+
+def test_pd_compliance_removes_stiffness_toward_object():
+    # With gamma = 1, the stiffness torque has no component along p = J^T n
+    # (the joint-space direction of the normal force).
+    q = np.array([0.2, 0.9, -0.4])
+    J = arm_jacobian(q)
+    n = np.array([0.6, 0.8, 0.0])
+    p = contact_compliance_direction(J, n)
+    kp_hat = compliant_stiffness([300.0, 300.0, 300.0], p, 1.0)
+    u = pd_torque(q + 0.1, q, np.zeros(3), np.zeros(3), kp_hat, np.zeros(3))
+    assert u @ p == pytest.approx(0.0, abs=1e-10)
+    assert np.linalg.norm(u) > 1.0
+
+
+# ---------------------------------------------------------------------------
+# Limit-force law
+
+
+CFG = LimitForceConfig()
+
+
+def run_law(forces, dt=1e-3, e=0.0, cfg=CFG):
+    out = []
+    for f in forces:
+        e = limit_force_update(e, f, dt, cfg)
+        out.append(e)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("smooth", [True, False])
+def test_limit_force_state_zero_below_grows_above_decays_after(smooth):
+    cfg = LimitForceConfig(smooth_release=smooth)
+    below = run_law(np.linspace(0.0, 3.0, 500), cfg=cfg)
+    np.testing.assert_array_equal(below, 0.0)
+    above = run_law(np.full(100, 4.0), cfg=cfg)  # 1 N over for 0.1 s
+    assert np.all(np.diff(above) > 0)
+    assert above[-1] == pytest.approx(0.1)
+    after = run_law(np.zeros(1000), e=above[-1], cfg=cfg)  # contact lost, 1 s
+    assert np.all(np.diff(after) < 0)
+    assert after[-1] < 0.1 * np.exp(-1.0 / cfg.decay_time) * 1.01
+    assert after[-1] >= 0.0
+
+
+def test_limit_force_state_bounded():
+    e = run_law(np.full(10_000, 100.0))
+    assert e.max() == CFG.max_state
+
+
+def test_limit_force_exact_discretisation_matches_fine_euler():
+    def euler(e, force, dt, cfg, steps=100_000):
+        h = dt / steps
+        for _ in range(steps):
+            excess = force - cfg.force_limit
+            if excess > 0:
+                rate = excess
+            elif cfg.smooth_release:
+                rate = -min(-excess, e / cfg.decay_time)
+            else:
+                rate = -e / cfg.decay_time
+            e = min(max(e + h * rate, 0.0), cfg.max_state)
+        return e
+
+    for smooth in (True, False):
+        cfg = LimitForceConfig(smooth_release=smooth, max_state=1.0)
+        for e0, force in [(0.05, 2.9), (0.05, 1.0), (0.3, 2.0), (0.02, 4.0)]:
+            exact = limit_force_update(e0, force, 0.05, cfg)
+            assert exact == pytest.approx(euler(e0, force, 0.05, cfg), rel=1e-4)
+
+
+def test_limit_force_continuous_in_force_around_limit():
+    J = arm_jacobian(np.array([0.2, 0.9, -0.4]))
+    n = np.array([0.6, 0.8, 0.0])
+    lim = CFG.force_limit
+    for e0 in (0.0, 0.04):
+        lo = limit_force_update(e0, lim - 1e-9, 1e-3, CFG)
+        hi = limit_force_update(e0, lim + 1e-9, 1e-3, CFG)
+        assert abs(hi - lo) < 1e-10
+        u_lo = limit_force_torque(lo, J, n, CFG)
+        u_hi = limit_force_torque(hi, J, n, CFG)
+        assert np.abs(u_hi - u_lo).max() < 1e-8
+    # The torque is a continuous (linear) function of e, zero at e = 0.
+    np.testing.assert_array_equal(limit_force_torque(0.0, J, n, CFG), 0.0)
+
+
+def test_limit_force_torque_opposes_the_push():
+    q = np.array([0.2, 0.9, -0.4])
+    J = arm_jacobian(q)
+    n = np.array([0.6, 0.8, 0.0])  # outward contact normal
+    u_f = limit_force_torque(0.04, J, n, CFG)
+    push = J.T @ (-n)  # joint torque of a push toward the object
+    assert u_f @ push < 0
+    # It realises a Cartesian pull k_f e along +n at the tip.
+    f = np.linalg.lstsq(J[:2].T, u_f, rcond=None)[0]
+    np.testing.assert_allclose(f, limit_force_pull(0.04, CFG) * n[:2], atol=1e-12)
+    assert limit_force_pull(0.04, CFG) == pytest.approx(2.0)
+
+
+def test_limit_force_caps_force_in_a_closed_loop_toy():
+    # A 0.5 kg tip on a spring-damper surface at x = 0, starting 1 cm above it.
+    # The damping term Kd (v_ref - v) of (20) pushes with 5 N at rest; the
+    # law must cap the contact force at 3 N (and stay 0 in free space).
+    m, k_env, c_env, kd, v_ref, dt = 0.5, 2000.0, 20.0, 250.0, -0.02, 1e-3
+    for smooth in (True, False):
+        cfg = LimitForceConfig(smooth_release=smooth)
+        x, v, e = 0.01, 0.0, 0.0
+        forces, states = [], []
+        for _ in range(3000):
+            pen = max(-x, 0.0)
+            force = max(k_env * pen - c_env * v, 0.0) if pen > 0.0 else 0.0
+            e = limit_force_update(e, force, dt, cfg)
+            v += dt * (kd * (v_ref - v) + force + limit_force_pull(e, cfg)) / m
+            x += dt * v
+            forces.append(force)
+            states.append(e)
+        forces = np.array(forces)
+        touchdown = int(np.argmax(forces > 0))
+        assert touchdown > 100  # free-space approach first ...
+        np.testing.assert_array_equal(states[:touchdown], 0.0)  # ... with e = 0
+        tail = forces[-1000:]
+        assert np.median(tail) == pytest.approx(3.0, abs=0.01)
+        assert tail.max() < 3.05 and tail.min() > 2.95
+        assert forces.max() < 4.0  # without the law the force settles at 5 N

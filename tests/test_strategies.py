@@ -1,0 +1,404 @@
+"""Tests for drake_tactile.strategies: greedy (28) and global Dijkstra (29)."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from drake_tactile.acquisition import Acquisition, VarianceAcquisition, as_points
+from drake_tactile.strategies import (
+    GlobalStrategy,
+    GreedyStrategy,
+    arc_lengths,
+    direction_along_path,
+    edge_weights,
+    greedy_direction,
+    mesh_edges,
+    mesh_graph_weights,
+    point_at_arc_length,
+    positive_weights,
+    receding_horizon,
+    tangent_basis,
+)
+
+# ---------------------------------------------------------------------------
+# Greedy direction (28).
+
+
+def _random_unit(rng):
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_greedy_direction_maximises_linearised_objective(seed):
+    rng = np.random.default_rng(seed)
+    n = _random_unit(rng) * rng.uniform(0.5, 3.0)  # any length
+    g = rng.normal(size=3)
+    alpha = 0.04
+    d = greedy_direction(n, g, alpha)
+    n_hat = n / np.linalg.norm(n)
+    assert abs(d @ n_hat) < 1e-12
+    assert np.linalg.norm(d) == pytest.approx(alpha, rel=1e-12)
+    # Dense sweep of tangent directions of length alpha: none beats d on (27).
+    t1, t2 = tangent_basis(n)
+    theta = np.linspace(0.0, 2.0 * np.pi, 7200, endpoint=False)
+    T = alpha * (np.cos(theta)[:, None] * t1 + np.sin(theta)[:, None] * t2)
+    objective = T @ g
+    assert g @ d >= objective.max() - 1e-12
+    best = T[int(np.argmax(objective))]
+    assert np.linalg.norm(best - d) < alpha * 2.0 * np.pi / 7200 * 1.01
+
+
+def test_tangent_basis_is_orthonormal_and_deterministic():
+    for n in ([0, 0, 1], [1, 0, 0], [0.3, -0.2, 0.9], [0, 0, 0]):
+        t1, t2 = tangent_basis(n)
+        nn = np.asarray(n, float)
+        nn = (
+            nn / np.linalg.norm(nn) if np.linalg.norm(nn) > 0 else np.array([0, 0, 1.0])
+        )
+        B = np.vstack([t1, t2, nn])
+        np.testing.assert_allclose(B @ B.T, np.eye(3), atol=1e-12)
+        assert np.linalg.det(B) == pytest.approx(1.0)
+        np.testing.assert_array_equal(t1, tangent_basis(n)[0])
+
+
+def test_greedy_vanishing_gradient_keeps_previous_projected():
+    n = np.array([0.0, 0.0, 1.0])
+    previous = np.array([0.03, 0.0, 0.01])  # slightly off the new plane
+    for g in (np.array([0.0, 0.0, 2.0]), np.zeros(3), np.array([1e-14, 0, 1.0])):
+        d = greedy_direction(n, g, 0.05, previous=previous)
+        np.testing.assert_allclose(d, [0.05, 0.0, 0.0], atol=1e-15)
+
+
+def test_greedy_vanishing_gradient_without_previous_uses_tangent_basis():
+    n = np.array([0.2, -0.1, 1.0])
+    g = 3.0 * n
+    d = greedy_direction(n, g, 0.04)
+    np.testing.assert_allclose(d, 0.04 * tangent_basis(n)[0], atol=1e-15)
+    # A previous direction along the normal is not usable either.
+    d2 = greedy_direction(n, g, 0.04, previous=n)
+    np.testing.assert_allclose(d2, d, atol=1e-15)
+
+
+def test_greedy_small_but_meaningful_gradient_is_not_vanishing():
+    n = np.array([0.0, 0.0, 1.0])
+    g = np.array([0.0, 1e-6, 1e-3])  # tangential part 1e-3 of |g|
+    d = greedy_direction(n, g, 0.04, previous=np.array([1.0, 0, 0]))
+    np.testing.assert_allclose(d, [0.0, 0.04, 0.0], atol=1e-15)
+
+
+def test_greedy_reversal_guard():
+    n = np.array([0.0, 0.0, 1.0])
+    previous = np.array([0.04, 0.0, 0.0])
+    # New direction (-1, 0.2, 0): cosine -0.98 < -0.5, so the previous stays.
+    g = np.array([-1.0, 0.2, 0.3])
+    d = greedy_direction(n, g, 0.04, previous=previous)
+    np.testing.assert_allclose(d, previous, atol=1e-15)
+    # Previous off the new tangent plane: projected and rescaled.
+    n2 = np.array([0.0, 0.1, 1.0])
+    d = greedy_direction(n2, g, 0.04, previous=previous)
+    assert abs(d @ n2) < 1e-15
+    assert np.linalg.norm(d) == pytest.approx(0.04)
+    assert d[0] > 0.0399
+    # Cosine -0.4 > -0.5: no reversal, the projected gradient wins.
+    g3 = np.array([-0.4, np.sqrt(1 - 0.16), 0.0])
+    d = greedy_direction(n, g3, 0.04, previous=previous)
+    np.testing.assert_allclose(d, 0.04 * g3, atol=1e-15)
+    # The guard can be switched off.
+    d = greedy_direction(n, g, 0.04, previous=previous, reversal_cosine=None)
+    np.testing.assert_allclose(d, 0.04 * np.array([-1.0, 0.2, 0]) / np.hypot(1, 0.2))
+
+
+def test_greedy_direction_validates():
+    with pytest.raises(ValueError):
+        greedy_direction([0, 0, 1], [1, 0, 0], 0.0)
+    with pytest.raises(ValueError):
+        greedy_direction([0, 0, 1], [1, 0], 0.1)
+    # A zero normal means no tangent plane (P = I).
+    d = greedy_direction([0, 0, 0], [0, 0, 2.0], 0.1)
+    np.testing.assert_allclose(d, [0, 0, 0.1])
+
+
+class _PlaneGP:
+    """Test double: a GP whose normal is fixed (a plane) at every point."""
+
+    def __init__(self, normal):
+        self._n = np.asarray(normal, float) / np.linalg.norm(normal)
+
+    def normal(self, Q):
+        return np.tile(self._n, (as_points(Q).shape[0], 1))
+
+
+class _LinearAcquisition(Acquisition):
+    """a(x) = w . x; gradient w everywhere."""
+
+    def __init__(self, w):
+        self.w = np.asarray(w, float)
+
+    def value(self, gp, X):
+        return as_points(X) @ self.w
+
+    def gradient(self, gp, X):
+        return np.tile(self.w, (as_points(X).shape[0], 1))
+
+
+def test_greedy_strategy_step_uses_normal_and_gradient():
+    gp = _PlaneGP([0.0, 0.0, 1.0])
+    strategy = GreedyStrategy(_LinearAcquisition([1.0, 1.0, 5.0]), alpha=0.04)
+    d = strategy.step(gp, np.zeros(3))
+    np.testing.assert_allclose(d, 0.04 * np.array([1, 1, 0]) / np.sqrt(2))
+    # Reversal guard on by default...
+    strategy_rev = GreedyStrategy(_LinearAcquisition([-1.0, -1.0, 0.0]), alpha=0.04)
+    np.testing.assert_allclose(strategy_rev.step(gp, np.zeros(3), previous=d), d)
+    # ...and off on request.
+    off = GreedyStrategy(_LinearAcquisition([-1, -1, 0]), reversal_guard=False)
+    np.testing.assert_allclose(off.step(gp, np.zeros(3), previous=d), -d)
+
+
+# ---------------------------------------------------------------------------
+# Global strategy (29).
+
+
+def _grid_mesh(nx, ny, h=0.01, offset=(0.0, 0.0, 0.0)):
+    xs, ys = np.meshgrid(np.arange(nx) * h, np.arange(ny) * h, indexing="ij")
+    V = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(nx * ny)]) + offset
+    idx = np.arange(nx * ny).reshape(nx, ny)
+    F = []
+    for i in range(nx - 1):
+        for j in range(ny - 1):
+            a, b, c, d = idx[i, j], idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]
+            F += [(a, b, c), (a, c, d)]
+    return types.SimpleNamespace(vertices=V, faces=np.array(F, dtype=np.int64))
+
+
+class _TableAcquisition(Acquisition):
+    """a at each mesh vertex given by a table (nearest vertex lookup)."""
+
+    def __init__(self, vertices, values):
+        self.V = np.asarray(vertices, float)
+        self.a = np.asarray(values, float)
+
+    def value(self, gp, X):
+        P = as_points(X)
+        k = np.argmin(((P[:, None, :] - self.V[None]) ** 2).sum(-1), axis=1)
+        return self.a[k]
+
+    def gradient(self, gp, X):
+        return np.zeros_like(as_points(X))
+
+
+def _brute_force_shortest(nv, edges, weights, s, t):
+    """Enumerates every simple path from s to t; returns (cost, path)."""
+    adj = {i: [] for i in range(nv)}
+    for (i, j), w in zip(edges, weights, strict=True):
+        adj[i].append((j, w))
+        adj[j].append((i, w))
+    best = [np.inf, None]
+
+    def dfs(v, visited, cost, path):
+        if cost >= best[0]:
+            return
+        if v == t:
+            best[0], best[1] = cost, list(path)
+            return
+        for u, w in adj[v]:
+            if u not in visited:
+                visited.add(u)
+                path.append(u)
+                dfs(u, visited, cost + w, path)
+                path.pop()
+                visited.remove(u)
+
+    dfs(s, {s}, 0.0, [s])
+    return best[0], best[1]
+
+
+def test_mesh_edges_unique():
+    mesh = _grid_mesh(2, 2)
+    E = mesh_edges(mesh.faces)
+    assert E.tolist() == [[0, 1], [0, 2], [0, 3], [1, 3], [2, 3]]
+    assert mesh_edges(np.zeros((0, 3))).shape == (0, 2)
+
+
+@pytest.mark.parametrize(
+    "a_i,a_j", [(0.3, 0.7), (1.0, 1.0), (0.5, 0.5 * (1 + 1e-7)), (1e-4, 2.0)]
+)
+def test_edge_weight_matches_quadrature(a_i, a_j):
+    L = 0.037
+    expected, _ = quad(
+        lambda t: L / (a_i + t * (a_j - a_i)), 0.0, 1.0, epsabs=0, epsrel=1e-12
+    )
+    got = edge_weights(np.array([L]), np.array([a_i]), np.array([a_j]))[0]
+    assert got == pytest.approx(expected, rel=1e-9)
+    # Symmetric in its endpoints.
+    back = edge_weights(np.array([L]), np.array([a_j]), np.array([a_i]))[0]
+    assert back == pytest.approx(got, rel=1e-9)
+
+
+def test_graph_weights_symmetric_and_closed_form():
+    mesh = _grid_mesh(3, 2)
+    rng = np.random.default_rng(0)
+    a = rng.uniform(0.1, 1.0, size=6)
+    W = mesh_graph_weights(mesh, a)
+    assert (W != W.T).nnz == 0
+    E = mesh_edges(mesh.faces)
+    assert W.nnz == 2 * len(E)
+    for i, j in E:
+        L = np.linalg.norm(mesh.vertices[j] - mesh.vertices[i])
+        expected, _ = quad(
+            lambda t, i=i, j=j, L=L: L / (a[i] + t * (a[j] - a[i])), 0, 1
+        )
+        assert W[i, j] == pytest.approx(expected, rel=1e-8)
+
+
+def test_positive_weights_modes():
+    a = np.array([-1.0, 0.0, 1.0])
+    shifted = positive_weights(a)
+    eps = 1e-3 * 2.0 + 1e-12
+    np.testing.assert_allclose(shifted, [eps, 1.0 + eps, 2.0 + eps])
+    v = np.array([0.1, 0.2])
+    np.testing.assert_array_equal(positive_weights(v), v)  # already positive
+    np.testing.assert_allclose(positive_weights(v, "shift"), v - 0.1 + 1e-4 + 1e-12)
+    with pytest.raises(ValueError):
+        positive_weights(a, "raw")
+    with pytest.raises(ValueError):
+        positive_weights(a, "bogus")
+    np.testing.assert_allclose(
+        positive_weights([np.nan, 1.0, 2.0]), positive_weights([1.0, 1.0, 2.0])
+    )
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_global_plan_matches_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    mesh = _grid_mesh(3, 4, h=0.02)
+    nv = len(mesh.vertices)
+    a = rng.uniform(0.05, 1.0, size=nv)
+    acq = _TableAcquisition(mesh.vertices, a)
+    x0 = mesh.vertices[0] + np.array([0.003, -0.002, 0.004])
+    details = GlobalStrategy(acq).plan_details(None, mesh, x0)
+    assert details.start == 0
+    assert details.target == int(np.argmax(a))
+    E = mesh_edges(mesh.faces)
+    L = np.linalg.norm(mesh.vertices[E[:, 1]] - mesh.vertices[E[:, 0]], axis=1)
+    w = edge_weights(L, a[E[:, 0]], a[E[:, 1]])
+    cost, path = _brute_force_shortest(nv, E.tolist(), w, details.start, details.target)
+    assert details.cost == pytest.approx(cost, rel=1e-12)
+    assert details.vertex_path.tolist() == path
+    # The returned path: x0, then the vertices from start to target.
+    P = GlobalStrategy(acq).plan(None, mesh, x0)
+    np.testing.assert_array_equal(P[0], x0)
+    np.testing.assert_array_equal(P[1:], mesh.vertices[path])
+
+
+def test_global_plan_prefers_high_acquisition_detour():
+    # A 2 x 5 strip: the straight row y=0 has a low-acquisition vertex in the
+    # middle, so the warped geodesic detours over the high row y=h.
+    mesh = _grid_mesh(5, 2, h=0.01)
+    a = np.full(10, 1.0)
+    a[4] = 1e-3  # vertex (2, 0)
+    a[8] = 5.0  # target (4, 0)
+    acq = _TableAcquisition(mesh.vertices, a)
+    d = GlobalStrategy(acq).plan_details(None, mesh, mesh.vertices[0])
+    assert d.vertex_path[0] == 0 and d.vertex_path[-1] == 8
+    assert 4 not in d.vertex_path.tolist()
+    # At the start vertex already: no duplicate x0.
+    assert len(d.path) == len(d.vertex_path)
+
+
+def test_global_plan_stays_in_start_component():
+    m1 = _grid_mesh(3, 3)
+    m2 = _grid_mesh(3, 3, offset=(1.0, 0.0, 0.0))
+    mesh = types.SimpleNamespace(
+        vertices=np.vstack([m1.vertices, m2.vertices]),
+        faces=np.vstack([m1.faces, m2.faces + 9]),
+    )
+    a = np.full(18, 0.5)
+    a[4] = 0.9  # best vertex of the start's island
+    a[13] = 10.0  # global maximum on the other island
+    acq = _TableAcquisition(mesh.vertices, a)
+    d = GlobalStrategy(acq).plan_details(None, mesh, [0.0, 0.0, 0.0])
+    assert d.target == 4
+    assert np.isfinite(d.cost)
+    # Starting on the other island reaches the global maximum.
+    d2 = GlobalStrategy(acq).plan_details(None, mesh, [1.0, 0.0, 0.0])
+    assert d2.target == 13
+
+
+def test_global_plan_with_negative_acquisition_and_empty_mesh():
+    mesh = _grid_mesh(3, 3)
+    a = np.linspace(-1.0, 1.0, 9)
+    d = GlobalStrategy(_TableAcquisition(mesh.vertices, a)).plan_details(
+        None, mesh, mesh.vertices[0]
+    )
+    assert d.target == 8 and np.isfinite(d.cost) and d.cost > 0
+    empty = types.SimpleNamespace(
+        vertices=np.zeros((0, 3)), faces=np.zeros((0, 3), int)
+    )
+    with pytest.raises(ValueError, match="empty"):
+        GlobalStrategy(VarianceAcquisition()).plan(None, empty, np.zeros(3))
+
+
+# ---------------------------------------------------------------------------
+# Receding horizon and path following.
+
+
+def _zigzag():
+    return np.array(
+        [
+            [0.0, 0, 0],
+            [0.03, 0, 0],
+            [0.03, 0.04, 0],
+            [0.03, 0.04, 0.05],
+            [0.1, 0.04, 0.05],
+        ]
+    )
+
+
+@pytest.mark.parametrize("length", [0.0, 0.01, 0.03, 0.05, 0.07, 0.1299, 0.19])
+def test_receding_horizon_length(length):
+    path = _zigzag()
+    cut = receding_horizon(path, length)
+    total = arc_lengths(path)[-1]
+    assert arc_lengths(cut)[-1] == pytest.approx(min(length, total), abs=1e-14)
+    # Every kept point but the last is a vertex of the original path.
+    for p in cut[:-1]:
+        assert np.min(np.linalg.norm(path - p, axis=1)) == 0.0
+    np.testing.assert_allclose(cut[-1], point_at_arc_length(path, length), atol=1e-15)
+
+
+def test_receding_horizon_whole_path_when_shorter():
+    path = _zigzag()
+    np.testing.assert_array_equal(receding_horizon(path, 10.0), path)
+    np.testing.assert_array_equal(receding_horizon(path[:1], 0.1), path[:1])
+    with pytest.raises(ValueError):
+        receding_horizon(path, -0.1)
+
+
+def test_direction_along_path():
+    path = np.array([[0.0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0]])
+    # On the path at s = 0.02: 0.05 ahead is (0.07, 0, 0).
+    np.testing.assert_allclose(
+        direction_along_path(path, [0.02, 0, 0], 0.05), [0.05, 0, 0], atol=1e-15
+    )
+    # Off the path: closest point (0.02, 0, 0), target (0.07, 0, 0).
+    np.testing.assert_allclose(
+        direction_along_path(path, [0.02, 0.01, 0.0], 0.05),
+        [0.05, -0.01, 0],
+        atol=1e-15,
+    )
+    # Around the corner: s0 = 0.09, target at s = 0.14 -> (0.1, 0.04, 0).
+    np.testing.assert_allclose(
+        direction_along_path(path, [0.09, 0, 0], 0.05), [0.01, 0.04, 0], atol=1e-15
+    )
+    # Clamped at the end.
+    np.testing.assert_allclose(
+        direction_along_path(path, [0.1, 0.09, 0], 0.05), [0, 0.01, 0], atol=1e-15
+    )
+    np.testing.assert_allclose(
+        direction_along_path(path[:1], [1, 1, 1], 0.05), [-1, -1, -1]
+    )
