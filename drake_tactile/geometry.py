@@ -30,6 +30,7 @@ tested exactly.  No triangle that could be closest is ever skipped.
 
 from __future__ import annotations
 
+import itertools
 import math
 import pathlib
 import struct
@@ -393,15 +394,23 @@ class TriangleMesh:
             )
         )
         rmax = float(rad.max()) if len(rad) else 0.0
-        # bucket by bounding radius in powers of two (12 levels max)
+        # bucket by bounding radius in powers of two; sparse levels are merged
+        # into the next coarser one (valid: a bucket uses its max radius)
         if rmax > 0:
             with np.errstate(divide="ignore"):
-                lvl = np.floor(np.log2(np.maximum(rad, 1e-300) / rmax))
-            lvl = np.clip(-lvl, 0, 11).astype(int)
+                lvl = np.floor(-np.log2(np.maximum(rad, 1e-300) / rmax))
+            lvl = np.clip(lvl, 0, 11).astype(int)
         else:
             lvl = np.zeros(len(rad), dtype=int)
+        thresh = max(256, len(F) // 20)
+        levels = sorted(np.unique(lvl).tolist())
+        for k in reversed(levels[1:]):
+            if np.count_nonzero(lvl == k) < thresh:
+                coarser = max(j for j in levels if j < k)
+                lvl[lvl == k] = coarser
+                levels.remove(k)
         buckets = []
-        for k in np.unique(lvl):
+        for k in levels:
             idx = np.flatnonzero(lvl == k)
             buckets.append((idx, cKDTree(cen[idx]), float(rad[idx].max())))
         self._accel = (A, B, C, cen, rad, buckets)
@@ -470,7 +479,9 @@ class TriangleMesh:
                 lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
                 if lens.sum():
                     flat = np.fromiter(
-                        (j for x in lists for j in x), dtype=np.int64, count=int(lens.sum())
+                        itertools.chain.from_iterable(lists),
+                        dtype=np.int64,
+                        count=int(lens.sum()),
                     )
                     q = np.repeat(np.arange(start, stop), lens)
                     t = idx[flat]

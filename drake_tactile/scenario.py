@@ -5,10 +5,9 @@ defaults that run. Named scenarios live in ``scenarios/*.yaml`` and are loaded
 with :func:`pydrake.common.yaml.yaml_load_typed`, which rejects unknown keys.
 """
 
-from __future__ import annotations
-
 import dataclasses as dc
 import math
+import typing
 from pathlib import Path
 
 from pydrake.common.yaml import yaml_load_typed
@@ -29,21 +28,21 @@ class ObjectConfig:
     # Object frame origin in world [m] (the shape's docstring says which point).
     position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Box edge lengths [m].
-    size: list[float] | None = None
+    size: typing.Optional[list[float]] = None
     # Sphere / cylinder radius [m].
-    radius: float | None = None
+    radius: typing.Optional[float] = None
     # Cylinder / salad bowl height [m].
-    height: float | None = None
+    height: typing.Optional[float] = None
     # Ellipsoid semi-axes [m].
-    radii: list[float] | None = None
+    radii: typing.Optional[list[float]] = None
     # Salad bowl rim diameter [m].
-    diameter: float | None = None
+    diameter: typing.Optional[float] = None
     # Salad bowl wall thickness [m].
-    wall_thickness: float | None = None
+    wall_thickness: typing.Optional[float] = None
     # Box / cylinder stand on a support plane (floor) instead of floating.
-    on_support: bool | None = None
+    on_support: typing.Optional[bool] = None
     # Watertight .obj/.stl file for shape "mesh" (relative to the scenario file).
-    path: str | None = None
+    path: typing.Optional[str] = None
 
     def params(self) -> dict:
         """The non-empty shape parameters, as keyword arguments."""
@@ -127,7 +126,7 @@ class StrategyConfig:
     # [s]
     converged_time: float = 1.0
     # Range restriction (31)-(32): no exploration below this height [m]; None = off.
-    z_limit: float | None = None
+    z_limit: typing.Optional[float] = None
     # Penalty weight c of eq. (32) [1/m^2].
     z_penalty: float = 100.0
     # Global strategy: length of the planned path actually followed [m].
@@ -143,7 +142,7 @@ class ControllerConfig:
     """Task-space IK (17)-(19), joint PD (20)-(23) and the limit-force law."""
 
     # Contact-keeping velocity reference along -n_F, eq. (11) [m/s].
-    push_speed: float = 0.02
+    push_speed: float = 0.05
     # Weight of the contact-keeping velocity task [-].
     push_weight: float = 1.0
     # Tangent-plane stiffness k of eq. (14) [-] (task importance).
@@ -216,7 +215,7 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(name_or_path: typing.Union[str, Path]) -> Scenario:
     """Loads a shipped scenario by name, a YAML file by path, or a YAML string.
 
     Raises ScenarioError with a one-line message for unknown names, unknown
@@ -239,7 +238,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     try:
         scenario = yaml_load_typed(schema=Scenario, data=data)
     except RuntimeError as e:
-        raise ScenarioError(f"bad scenario '{text}': {e}") from None
+        label = text if "\n" not in text else "<inline YAML>"
+        raise ScenarioError(f"bad scenario {label}: {e}") from None
     if not scenario.base_dir:
         scenario.base_dir = str(base_dir)
     validate_scenario(scenario)

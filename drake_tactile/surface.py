@@ -248,7 +248,7 @@ def _narrow_band_volume(gp, lo, h, counts, stats) -> np.ndarray | None:
             V[i, j, k] = gp.mean(pts)
             E[i, j, k] = True
             evaluated += i.size
-        if level == 0 and not _active_cells(V, 0.0).any():
+        if level == 0 and not _active_cells(V, eta).any():
             stats["evaluated_nodes"] = evaluated
             return None
         prev = (V, E, idx)

@@ -238,6 +238,8 @@ def test_without_counterbalance_the_shoulder_needs_more_than_its_limit(explorati
     assert abs(tau[1]) > 30.0  # shoulder lift, limit 30 N m (facts: 34-44)
     cb = pr2.counterbalance_torque(plant, context, handles)
     assert cb.shape == (plant.num_velocities(),)
+    # Without handles the PR2 is found by name.
+    np.testing.assert_array_equal(pr2.counterbalance_torque(plant, context), cb)
     np.testing.assert_allclose(cb[handles.arm_velocity_indices()], tau)
     np.testing.assert_allclose(
         cb + plant.CalcGravityGeneralizedForces(context), 0.0, atol=1e-12
@@ -320,20 +322,21 @@ def test_planar_base_movable_joints_and_ball_radius():
     assert len(found.counterbalanced_joints) == 14
 
 
-def test_no_file_downloads_remote_models():
+def test_no_shipped_file_downloads_remote_models():
+    """No model, scenario or code loads Drake's remote models package.
+
+    Tests are skipped: they may spell the URL to look for it.
+    """
     needle = "package://" + "drake_models"
+    model_suffixes = {".sdf", ".urdf", ".xml", ".yaml", ".yml", ".dmd", ".obj"}
     hits = []
     for path in REPO.rglob("*"):
         parts = path.relative_to(REPO).parts
-        if (
-            not path.is_file()
-            or parts[0] in {".venv", ".git"}
-            or "__pycache__" in parts
-        ):
+        if not path.is_file() or parts[0] in {".venv", ".git", "tests"}:
             continue
-        try:
-            if needle in path.read_text(errors="ignore"):
-                hits.append(str(path))
-        except OSError:
+        shipped = parts[0] in {"models", "scenarios", "drake_tactile", "apps"}
+        if not (shipped or path.suffix in model_suffixes) or "__pycache__" in parts:
             continue
+        if needle in path.read_text(errors="ignore"):
+            hits.append(str(path.relative_to(REPO)))
     assert hits == []

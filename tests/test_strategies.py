@@ -7,6 +7,7 @@ import types
 import numpy as np
 import pytest
 from scipy.integrate import quad
+from scipy.sparse.csgraph import connected_components
 
 from drake_tactile.acquisition import Acquisition, VarianceAcquisition, as_points
 from drake_tactile.strategies import (
@@ -402,3 +403,64 @@ def test_direction_along_path():
     np.testing.assert_allclose(
         direction_along_path(path[:1], [1, 1, 1], 0.05), [-1, -1, -1]
     )
+
+
+# ---------------------------------------------------------------------------
+# On a real GP and its marching-cubes surface.
+
+
+@pytest.fixture(scope="module")
+def sphere_gp_and_mesh():
+    from drake_tactile.gpis import GPImplicitSurface
+    from drake_tactile.surface import extract_surface
+
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(25, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = d[d[:, 2] > -0.3]  # leave the bottom unexplored: high variance there
+    gp = GPImplicitSurface(length_scale=0.2, noise_std=0.3)
+    gp.add(0.1 * d, np.zeros(len(d)))
+    gp.add(0.14 * d[:5], np.ones(5))
+    mesh = extract_surface(gp, [[-0.25] * 3, [0.25] * 3], 20)
+    assert not mesh.is_empty
+    return gp, mesh
+
+
+def test_greedy_strategy_on_gp(sphere_gp_and_mesh):
+    gp, _ = sphere_gp_and_mesh
+    strategy = GreedyStrategy(VarianceAcquisition(), alpha=0.04)
+    x = np.array([0.0, 0.1, 0.0])
+    d = strategy.step(gp, x)
+    n = gp.normal(x)[0]
+    assert abs(d @ n) < 1e-12 and np.linalg.norm(d) == pytest.approx(0.04)
+    # A step increases the variance (to first order, by alpha |P grad V|).
+    g = gp.variance_gradient(x)[0]
+    assert d @ g > 0
+    assert gp.variance(x + 1e-3 * d / 0.04)[0] > gp.variance(x)[0]
+
+
+def test_global_strategy_on_gp_mesh(sphere_gp_and_mesh):
+    gp, mesh = sphere_gp_and_mesh
+    strategy = GlobalStrategy(VarianceAcquisition(), horizon=0.05)
+    x0 = np.array([0.0, 0.0, 0.105])
+    details = strategy.plan_details(gp, mesh, x0)
+    V = mesh.vertices
+    assert details.start == int(np.argmin(np.linalg.norm(V - x0, axis=1)))
+    var = gp.variance(V)
+    # The target is the most uncertain vertex of the start's component (here
+    # the lower part of the estimated surface).
+    W = mesh_graph_weights(mesh, var)
+    _, labels = connected_components(W, directed=False)
+    same = labels == labels[details.start]
+    assert details.target == int(np.flatnonzero(same)[np.argmax(var[same])])
+    assert V[details.target][2] < 0.0
+    # Consecutive path vertices are mesh edges.
+    edges = {tuple(e) for e in mesh.edges().tolist()}
+    vp = details.vertex_path
+    for i, j in zip(vp[:-1], vp[1:], strict=True):
+        assert (min(i, j), max(i, j)) in edges
+    np.testing.assert_array_equal(details.path[0], x0)
+    short = strategy.horizon_path(gp, mesh, x0)
+    assert arc_lengths(short)[-1] == pytest.approx(0.05)
+    d = direction_along_path(details.path, x0, 0.02)
+    assert 0.0 < np.linalg.norm(d) <= 0.02 + 1e-12  # x0 is the path's start

@@ -1,0 +1,173 @@
+"""Surface error between an estimated mesh and the ground-truth object.
+
+``surface_error(mesh, obj)`` measures both directions on dense samples:
+
+* estimate -> truth: the estimated mesh's vertices plus area-uniform samples
+  on its triangles, each scored by the exact ``|obj.signed_distance|``;
+* truth -> estimate: area-uniform samples of the true surface, each scored by
+  the exact closest point on the estimated triangle mesh
+  (:class:`drake_tactile.geometry.TriangleMesh`).
+
+``hausdorff`` is the larger of the two directed maxima (the paper's
+Hausdorff metric, Fig. 3f); ``p95`` and ``mean`` pool the point distances of
+both directions.
+
+Filters
+
+* ``ignore_support`` (default): when the object stands on a support plane,
+  estimate points lower than ``support_band`` (1 cm, :data:`SUPPORT_BAND`)
+  above ``obj.support_height`` are dropped (the floor/table is never
+  explored, so the estimate's closure there is not scored), and true samples
+  exclude the support face.
+* ``z_min``: additionally keep only points with ``z >= z_min`` in both
+  directions (e.g. the part of the bowl above the paper's ``z_limit``).
+
+The filters select *query points*; the target of each direction is always
+the whole other surface.  An empty estimated mesh (no triangles) gives all
+``nan`` fields, as does a direction left with no points after filtering for
+its own field and ``hausdorff``; callers write ``nan`` as JSON ``null``
+(see :meth:`SurfaceError.as_dict`).  Deterministic for a given ``seed``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .geometry import TriangleMesh, face_areas, sample_triangles
+
+__all__ = [
+    "DEFAULT_SAMPLES_PER_M2",
+    "SUPPORT_BAND",
+    "SurfaceError",
+    "surface_error",
+]
+
+DEFAULT_SAMPLES_PER_M2 = 1.0e5
+"""Sample density of both surfaces (about one point per 3.2 mm square)."""
+
+SUPPORT_BAND = 0.01
+"""Height band [m] above the support plane excluded from the estimate."""
+
+_MIN_SAMPLES = 2000
+_MAX_SAMPLES = 400_000
+
+
+@dataclasses.dataclass(frozen=True)
+class SurfaceError:
+    hausdorff: float  # max of the two directed distances [m]
+    p95: float  # 95th percentile of the pooled point distances [m]
+    mean: float  # mean of the pooled distances [m]
+    estimate_to_truth: float  # directed Hausdorff: estimated mesh -> true surface
+    truth_to_estimate: float  # directed: true surface -> estimated mesh
+
+    def as_dict(self) -> dict[str, float | None]:
+        """Field dict with ``nan`` mapped to ``None`` (JSON ``null``)."""
+        return {
+            f.name: (None if math.isnan(v) else float(v))
+            for f in dataclasses.fields(self)
+            for v in [getattr(self, f.name)]
+        }
+
+    @classmethod
+    def nan(cls) -> SurfaceError:
+        n = float("nan")
+        return cls(n, n, n, n, n)
+
+
+def _mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    if hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
+        V, F = mesh.vertices, mesh.faces
+    else:
+        V, F = mesh
+    V = np.asarray(V, dtype=float).reshape(-1, 3)
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    return V, F
+
+
+def _n_samples(area: float, density: float) -> int:
+    n = int(math.ceil(area * density)) if area > 0 else 0
+    return int(min(_MAX_SAMPLES, max(_MIN_SAMPLES, n))) if n > 0 else 0
+
+
+def _true_area(obj) -> float:
+    try:
+        return float(obj.area)
+    except (AttributeError, NotImplementedError):
+        V, F = obj.triangle_mesh()
+        return float(face_areas(V, F).sum())
+
+
+def surface_error(
+    mesh,
+    obj,
+    *,
+    ignore_support: bool = True,
+    z_min: float | None = None,
+    samples_per_m2: float = DEFAULT_SAMPLES_PER_M2,
+    seed: int = 0,
+    support_band: float = SUPPORT_BAND,
+) -> SurfaceError:
+    """Hausdorff / p95 / mean distance between ``mesh`` and ``obj``.
+
+    ``mesh`` is anything with ``vertices (V,3)`` and ``faces (F,3)`` (e.g.
+    ``surface.SurfaceMesh``) or a ``(V, F)`` tuple; ``obj`` a
+    :class:`drake_tactile.objects.GroundTruthObject`.  See the module
+    docstring for the sampling and the filters.
+    """
+    if not samples_per_m2 > 0:
+        raise ValueError(f"samples_per_m2 must be positive, got {samples_per_m2!r}")
+    V, F = _mesh_arrays(mesh)
+    if len(F) == 0 or len(V) == 0:
+        return SurfaceError.nan()
+    rng = np.random.default_rng(seed)
+    sh = obj.support_height if ignore_support else None
+
+    # ---- estimate -> truth -------------------------------------------------
+    used = np.unique(F)
+    est_pts = [V[used]]
+    areas = face_areas(V, F)
+    n_est = _n_samples(float(areas.sum()), samples_per_m2)
+    if n_est:
+        est_pts.append(sample_triangles(V, F, n_est, rng))
+    E = np.concatenate(est_pts)
+    keep = np.ones(len(E), dtype=bool)
+    if sh is not None:
+        keep &= E[:, 2] >= sh + support_band
+    if z_min is not None:
+        keep &= E[:, 2] >= z_min
+    E = E[keep]
+    d_et = np.abs(obj.signed_distance(E)) if len(E) else np.zeros(0)
+
+    # ---- truth -> estimate -------------------------------------------------
+    n_true = _n_samples(_true_area(obj), samples_per_m2)
+    T = obj.sample_surface(n_true, rng, include_support=not ignore_support)
+    if z_min is not None:
+        T = T[T[:, 2] >= z_min]
+    if len(T) and areas.sum() > 0:
+        _, d_te, _ = TriangleMesh(V, F).closest_point(T)
+    elif len(T):  # all triangles degenerate: distance to the vertices
+        from scipy.spatial import cKDTree
+
+        d_te, _ = cKDTree(V[used]).query(T)
+    else:
+        d_te = np.zeros(0)
+
+    e2t = float(d_et.max()) if len(d_et) else float("nan")
+    t2e = float(d_te.max()) if len(d_te) else float("nan")
+    pooled = np.concatenate([d_et, d_te])
+    if len(pooled):
+        p95 = float(np.percentile(pooled, 95))
+        mean = float(pooled.mean())
+    else:
+        p95 = mean = float("nan")
+    haus = max(e2t, t2e) if not (math.isnan(e2t) or math.isnan(t2e)) else float("nan")
+    return SurfaceError(
+        hausdorff=haus,
+        p95=p95,
+        mean=mean,
+        estimate_to_truth=e2t,
+        truth_to_estimate=t2e,
+    )

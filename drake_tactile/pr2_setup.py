@@ -1,0 +1,94 @@
+"""The PR2 as an exploration robot: spec, gains and its counterbalance.
+
+The model itself and its kinematic helpers live in :mod:`drake_tactile.pr2`;
+this module turns them into the :class:`RobotSpec` the systems use, so the
+PR2 runs through the same estimator, strategy and controllers as the
+cylinder robot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+
+from drake_tactile import pr2
+from drake_tactile.robots import PointingSpec, RobotSpec, make_parser
+
+# Joint PD gains of the right arm, shoulder to wrist [N m/rad], [N m s/rad].
+# The damping is bounded by the explicit 1 kHz loop: Kd dt / I_eff < 2 on
+# the light wrist links.
+ARM_KP = np.array([150.0, 150.0, 60.0, 60.0, 20.0, 20.0, 6.0])
+ARM_KD = np.array([8.0, 8.0, 3.0, 3.0, 1.0, 0.6, 0.2])
+# Posture regulariser of the IK (the paper's y_ref = q0) [-].
+ARM_POSTURE = 1e-3
+# Palm x axis (the ball's approach axis) pointing straight down.
+POINTING_WEIGHT = 0.3
+JOINT_LIMIT_WEIGHT = 10.0
+
+
+def add_robot(plant, scenario) -> pr2.Pr2Handles:
+    """Adds the PR2 (base welded, torso fixed) to an unfinalized plant."""
+    r = scenario.robot
+    base = RigidTransform(RollPitchYaw(0.0, 0.0, r.base_yaw), r.base_position)
+    return pr2.add_pr2(
+        plant, make_parser(plant), base_pose=base, torso_height=r.torso_height
+    )
+
+
+def robot_spec(plant, scenario, handles: pr2.Pr2Handles) -> RobotSpec:
+    """The PR2's spec; the initial arm posture puts the ball at the start."""
+    context = plant.CreateDefaultContext()
+    q_arm = pr2.solve_arm_ik_for_ball(
+        plant,
+        context,
+        np.asarray(scenario.robot.initial_tip_position, dtype=float),
+        pointing_down=True,
+        handles=handles,
+    )
+    handles.set_arm_positions(plant, context, q_arm)
+    q0 = plant.GetPositions(context)
+    controlled = handles.arm_position_indices()
+    nv = plant.num_velocities()
+    kp = np.zeros(nv)
+    kd = np.zeros(nv)
+    kp[handles.arm_velocity_indices()] = ARM_KP
+    kd[handles.arm_velocity_indices()] = ARM_KD
+    lower, upper = handles.arm_position_limits()
+    return RobotSpec(
+        name="pr2",
+        model_instance=handles.model_instance,
+        tip_body=handles.ball_body,
+        tip_radius=handles.ball_radius,
+        controlled=np.asarray(controlled),
+        q_nominal=q0,
+        kp=kp,
+        kd=kd,
+        posture_stiffness=np.full(len(controlled), ARM_POSTURE),
+        posture_damping=np.full(len(controlled), ARM_POSTURE),
+        lower=np.asarray(lower, float),
+        upper=np.asarray(upper, float),
+        controller_gravity_compensation=False,
+        pointing=PointingSpec(
+            frame=handles.palm_frame,
+            tool_axis=np.array([1.0, 0.0, 0.0]),
+            target_axis=np.array([0.0, 0.0, -1.0]),
+            weight=POINTING_WEIGHT,
+            damping=POINTING_WEIGHT,
+        ),
+        joint_limit_weight=JOINT_LIMIT_WEIGHT,
+        joint_limit_margin=0.05,
+    )
+
+
+def add_counterbalance(builder, plant, spec: RobotSpec):
+    """The PR2 arm's spring counterbalance, fed to applied generalized force."""
+    handles = pr2.find_pr2_handles(plant)
+    counterbalance = builder.AddNamedSystem(
+        "counterbalance", pr2.Pr2Counterbalance(plant=plant, handles=handles)
+    )
+    builder.Connect(plant.get_state_output_port(), counterbalance.GetInputPort("state"))
+    builder.Connect(
+        counterbalance.GetOutputPort("generalized_force"),
+        plant.get_applied_generalized_force_input_port(),
+    )
+    return counterbalance

@@ -1,0 +1,35 @@
+# The paper's PR2 normal-finding experiment (section VII-B.2, Fig. 5): the
+# normal-finding acquisition (30) with the greedy strategy, first
+# n_d1 = (0, -1, 0.1), then, once found, n_d2 = (0, 1, 0.1).
+name: pr2_bowl_normal_finding
+seed: 0
+object:
+  shape: salad_bowl
+  diameter: 0.30
+  height: 0.09
+  position: [0.55, -0.19, 0.52]
+robot:
+  kind: pr2
+  torso_height: 0.10
+  initial_tip_position: [0.43, -0.19, 0.68]
+  approach_direction: [0.0, 0.0, -1.0]
+sensor:
+  mode: wrist_force
+  force_threshold: 1.0
+strategy:
+  kind: greedy
+  acquisition: normal_finding
+  desired_normals: [[0.0, -1.0, 0.1], [0.0, 1.0, 0.1]]
+  converged_value: 0.95
+  converged_time: 1.0
+  alpha: 0.04
+  z_limit: 0.56
+  z_penalty: 100.0
+gp:
+  workspace_lower: [0.30, -0.44, 0.50]
+  workspace_upper: [0.80, 0.06, 0.72]
+  surface_resolution: 0.01
+  surface_period: 2.0
+stop:
+  max_travel: 3.0
+  max_sim_time: 200.0

@@ -1,0 +1,275 @@
+"""GP implicit surface (gpis.py) against dense solves and finite differences."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from drake_tactile.gpis import GPImplicitSurface
+
+L_SCALE, NOISE, PRIOR = 0.2, 0.3, 1.0
+
+
+def dense_kernel(A, B, length_scale=L_SCALE):
+    d2 = ((A[:, None, :] - B[None, :, :]) ** 2).sum(-1)
+    return 1.0 / np.sqrt(d2 + length_scale**2)
+
+
+def dense_posterior(X, Y, Q, length_scale=L_SCALE, noise=NOISE, prior=PRIOR):
+    """Eqs. (2), (3) by a direct dense solve."""
+    G = dense_kernel(X, X, length_scale) + noise**2 * np.eye(len(X))
+    Kq = dense_kernel(Q, X, length_scale)
+    mean = prior + Kq @ np.linalg.solve(G, Y - prior)
+    var = 1.0 / length_scale - np.einsum("ij,ji->i", Kq, np.linalg.solve(G, Kq.T))
+    return mean, var
+
+
+def sphere_points(rng, n, radius, centre=(0.0, 0.0, 0.0)):
+    d = rng.standard_normal((n, 3))
+    return radius * d / np.linalg.norm(d, axis=1, keepdims=True) + np.asarray(centre)
+
+
+def central_difference(f, Q, h=1e-5):
+    cols = []
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = h
+        cols.append((f(Q + e) - f(Q - e)) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+@pytest.fixture
+def data():
+    rng = np.random.default_rng(0)
+    centre = np.array([0.6, -0.1, 0.7])  # away from the origin on purpose
+    X = np.vstack([sphere_points(rng, 60, 0.15, centre),
+                   sphere_points(rng, 15, 0.3, centre)])
+    Y = np.r_[np.zeros(60), np.ones(15)]
+    Q = centre + rng.uniform(-0.35, 0.35, (40, 3))
+    return X, Y, Q
+
+
+@pytest.fixture
+def gp(data):
+    X, Y, _ = data
+    model = GPImplicitSurface(L_SCALE, NOISE, PRIOR)
+    model.add(X, Y)
+    return model
+
+
+def test_mean_and_variance_match_dense_solve(gp, data):
+    X, Y, Q = data
+    mean, var = dense_posterior(X, Y, Q)
+    np.testing.assert_allclose(gp.mean(Q), mean, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(gp.variance(Q), var, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(gp.mean(Q, single_precision=True), mean, atol=1e-4)
+
+
+def test_gradients_match_central_differences(gp, data):
+    _, _, Q = data
+    g = gp.mean_gradient(Q)
+    np.testing.assert_allclose(g, central_difference(gp.mean, Q), rtol=1e-6,
+                               atol=1e-6 * np.abs(g).max())
+    gv = gp.variance_gradient(Q)
+    np.testing.assert_allclose(gv, central_difference(gp.variance, Q), rtol=1e-6,
+                               atol=1e-6 * np.abs(gv).max())
+    H = gp.mean_hessian(Q)
+    np.testing.assert_allclose(H, central_difference(gp.mean_gradient, Q), rtol=1e-5,
+                               atol=1e-6 * np.abs(H).max())
+    np.testing.assert_allclose(H, H.transpose(0, 2, 1), atol=1e-10 * np.abs(H).max())
+
+
+def test_normal_is_unit_and_parallel_to_gradient(gp, data):
+    _, _, Q = data
+    n = gp.normal(Q)
+    g = gp.mean_gradient(Q)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(np.cross(n, g), 0.0, atol=1e-12 * np.abs(g).max())
+    assert (np.einsum("ij,ij->i", n, g) > 0).all()
+
+
+def test_normal_is_zero_where_gradient_vanishes():
+    gp = GPImplicitSurface()
+    gp.add([[0.1, 0, 0], [-0.1, 0, 0]], [0.0, 0.0])
+    # By symmetry the gradient vanishes at the midpoint.
+    np.testing.assert_array_equal(gp.normal([0.0, 0.0, 0.0]), np.zeros((1, 3)))
+    assert np.linalg.norm(gp.normal([0.0, 0.05, 0.0])) == pytest.approx(1.0)
+
+
+def test_incremental_equals_batch_after_500_single_appends():
+    rng = np.random.default_rng(1)
+    X = sphere_points(rng, 500, 0.15) + rng.normal(0, 0.01, (500, 3))
+    Y = (rng.uniform(size=500) < 0.2).astype(float)
+    inc = GPImplicitSurface()
+    for x, y in zip(X, Y, strict=True):
+        inc.add(x, y)
+    batch = GPImplicitSurface()
+    batch.add(X, Y)
+    assert inc.num_points == batch.num_points == 500
+    Q = rng.uniform(-0.3, 0.3, (50, 3))
+    mean, var = dense_posterior(X, Y, Q)
+    for model in (inc, batch):
+        assert np.abs(model.mean(Q) - mean).max() <= 1e-9 * np.abs(mean).max()
+        assert np.abs(model.variance(Q) - var).max() <= 1e-9 * np.abs(var).max()
+    assert np.abs(inc.mean(Q) - batch.mean(Q)).max() <= 1e-9 * np.abs(mean).max()
+
+
+def test_multi_point_adds_of_mixed_sizes():
+    rng = np.random.default_rng(2)
+    X = rng.uniform(-0.2, 0.2, (200, 3))
+    Y = rng.integers(0, 2, 200).astype(float)
+    gp = GPImplicitSurface(0.15, 0.2, 1.0)
+    start = 0
+    for k in (1, 3, 7, 8, 20, 1, 60, 100):
+        gp.add(X[start:start + k], Y[start:start + k])
+        start += k
+    assert gp.num_points == 200
+    Q = rng.uniform(-0.3, 0.3, (30, 3))
+    mean, var = dense_posterior(X, Y, Q, 0.15, 0.2, 1.0)
+    np.testing.assert_allclose(gp.mean(Q), mean, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(gp.variance(Q), var, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(gp.points, X)
+    np.testing.assert_array_equal(gp.values, Y)
+
+
+def test_sphere_interior_is_negative_and_far_field_tends_to_prior():
+    rng = np.random.default_rng(3)
+    X = np.vstack([sphere_points(rng, 200, 0.15), sphere_points(rng, 6, 0.35)])
+    Y = np.r_[np.zeros(200), np.ones(6)]
+    gp = GPImplicitSurface()
+    gp.add(X, Y)
+    assert gp.mean([0.0, 0.0, 0.0])[0] < 0
+    far = gp.mean([[50.0, 0, 0], [0, -50.0, 0], [0, 0, 200.0]])
+    np.testing.assert_allclose(far, 1.0, atol=0.05)
+    assert abs(gp.mean([0, 0, 2000.0])[0] - 1.0) < abs(far[2] - 1.0) + 1e-12
+    # On the sphere the mean is near zero and the normal points outward.
+    S = sphere_points(rng, 20, 0.15)
+    assert np.abs(gp.mean(S)).max() < 0.1
+    assert (np.einsum("ij,ij->i", gp.normal(S), S) > 0.9 * 0.15).all()
+
+
+def test_empty_model():
+    gp = GPImplicitSurface(length_scale=0.25, prior_mean=0.7)
+    Q = np.array([[0.0, 0, 0], [1.0, 2.0, 3.0]])
+    np.testing.assert_array_equal(gp.mean(Q), [0.7, 0.7])
+    np.testing.assert_array_equal(gp.variance(Q), [4.0, 4.0])
+    for f, shape in ((gp.mean_gradient, (2, 3)), (gp.variance_gradient, (2, 3)),
+                     (gp.normal, (2, 3)), (gp.mean_hessian, (2, 3, 3))):
+        out = f(Q)
+        assert out.shape == shape and not out.any()
+    assert gp.num_points == 0 and gp.points.shape == (0, 3) and gp.values.shape == (0,)
+
+
+def test_single_point_queries_and_empty_queries(gp):
+    q = np.array([0.55, -0.1, 0.75])
+    assert gp.mean(q).shape == (1,)
+    assert gp.variance(q).shape == (1,)
+    assert gp.mean_gradient(q).shape == (1, 3)
+    assert gp.normal(q).shape == (1, 3)
+    assert gp.variance_gradient(q).shape == (1, 3)
+    assert gp.mean_hessian(q).shape == (1, 3, 3)
+    np.testing.assert_allclose(gp.mean(q), gp.mean(q[None]))
+    assert gp.mean(np.zeros((0, 3))).shape == (0,)
+    assert gp.mean_hessian(np.zeros((0, 3))).shape == (0, 3, 3)
+
+
+def test_views_and_hyperparameters_are_read_only(gp):
+    with pytest.raises(ValueError):
+        gp.points[0, 0] = 1.0
+    with pytest.raises(ValueError):
+        gp.values[0] = 1.0
+    with pytest.raises(AttributeError):
+        gp.length_scale = 1.0
+    assert (gp.length_scale, gp.noise_std, gp.prior_mean) == (L_SCALE, NOISE, PRIOR)
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"length_scale": 0.0}, {"length_scale": -1.0}, {"noise_std": 0.0},
+    {"noise_std": float("nan")}, {"length_scale": float("inf")},
+    {"prior_mean": float("nan")},
+])
+def test_bad_hyperparameters_raise(kwargs):
+    with pytest.raises(ValueError):
+        GPImplicitSurface(**kwargs)
+
+
+@pytest.mark.parametrize("points, values", [
+    (np.zeros((3, 2)), np.zeros(3)),  # wrong width
+    (np.zeros((3, 3)), np.zeros(2)),  # mismatched counts
+    (np.zeros((3, 3)), np.zeros((3, 1))),  # values not 1-D
+    (np.zeros((2, 3, 3)), np.zeros(2)),  # too many dimensions
+    ([[0.0, np.nan, 0.0]], [0.0]),
+    ([[0.0, np.inf, 0.0]], [0.0]),
+    ([[0.0, 0.0, 0.0]], [np.nan]),
+    (np.zeros(3), np.zeros(2)),
+])
+def test_bad_observations_raise(points, values):
+    gp = GPImplicitSurface()
+    with pytest.raises(ValueError):
+        gp.add(points, values)
+    assert gp.num_points == 0
+
+
+@pytest.mark.parametrize("Q", [np.zeros((4, 2)), np.zeros(4), np.zeros((2, 3, 3)),
+                               [[0.0, np.nan, 0.0]], [np.inf, 0.0, 0.0]])
+def test_bad_queries_raise(gp, Q):
+    for f in (gp.mean, gp.variance, gp.mean_gradient, gp.normal,
+              gp.variance_gradient, gp.mean_hessian):
+        with pytest.raises(ValueError):
+            f(Q)
+
+
+def test_copy_on_write_snapshots():
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-0.2, 0.2, (40, 3))
+    Y = rng.integers(0, 2, 40).astype(float)
+    Q = rng.uniform(-0.3, 0.3, (25, 3))
+    original = GPImplicitSurface()
+    original.add(X[:20], Y[:20])
+    snapshot = original.copy()
+    assert snapshot._buf is original._buf
+    mean_before = snapshot.mean(Q)
+
+    original.add(X[20:30], Y[20:30])  # appends in place into the shared buffer
+    assert original._buf is snapshot._buf and original.num_points == 30
+    assert snapshot.num_points == 20
+    np.testing.assert_array_equal(snapshot.mean(Q), mean_before)
+    np.testing.assert_allclose(snapshot.mean(Q), dense_posterior(X[:20], Y[:20], Q)[0],
+                               rtol=1e-10)
+
+    # The snapshot appends too: it must copy the buffer, not overwrite row 20.
+    idx = np.r_[0:20, 30:40]
+    snapshot.add(X[30:40], Y[30:40])
+    assert snapshot._buf is not original._buf
+    for model, rows in ((original, np.arange(30)), (snapshot, idx)):
+        mean, var = dense_posterior(X[rows], Y[rows], Q)
+        np.testing.assert_allclose(model.mean(Q), mean, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(model.variance(Q), var, rtol=1e-9, atol=1e-10)
+        np.testing.assert_array_equal(model.points, X[rows])
+
+    # Single-point appends on both branches, past the buffer's capacity.
+    for i in range(40):
+        original.add(X[i] + 0.01, 1.0)
+        snapshot.add(X[i] - 0.01, 0.5)
+    np.testing.assert_allclose(
+        snapshot.mean(Q),
+        dense_posterior(np.vstack([X[idx], X - 0.01]), np.r_[Y[idx], np.full(40, 0.5)],
+                        Q)[0], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        original.mean(Q),
+        dense_posterior(np.vstack([X[:30], X + 0.01]), np.r_[Y[:30], np.ones(40)],
+                        Q)[0], rtol=1e-9, atol=1e-9)
+
+
+def test_deepcopy_shares_buffers(gp, data):
+    _, _, Q = data
+    gp.variance(Q)  # builds the cached square factor
+    clone = copy.deepcopy(gp)
+    assert clone is not gp
+    assert clone._buf is gp._buf
+    assert clone._b is gp._b
+    assert clone._square is gp._square
+    assert copy.deepcopy({"model": gp})["model"]._buf is gp._buf
+    clone.add([0.6, -0.1, 0.7], 0.0)
+    assert gp.num_points == clone.num_points - 1
+    assert not np.array_equal(clone.mean(Q), gp.mean(Q))

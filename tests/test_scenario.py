@@ -1,0 +1,103 @@
+"""Scenario loading: shipped files, overrides, and clear errors."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from drake_tactile.scenario import (
+    SCENARIO_DIR,
+    ScenarioError,
+    load_scenario,
+    scenario_names,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_every_shipped_scenario_loads():
+    names = scenario_names()
+    assert {"box_greedy", "box_global"} <= set(names)
+    for name in names:
+        scenario = load_scenario(name)
+        assert scenario.name == name
+        assert scenario.base_dir == str(SCENARIO_DIR)
+
+
+def test_load_by_path_and_by_string(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text("name: mine\nstrategy: {kind: global}\n")
+    assert load_scenario(path).strategy.kind == "global"
+    assert load_scenario("name: inline\nseed: 7").seed == 7
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("name: x\nstrategy: {kind: sideways}", "unknown strategy 'sideways'"),
+        ("name: x\nstrategy: {wiggle: 1}", "wiggle"),
+        ("name: x\ngp: {length_scale: -1}", "gp.length_scale"),
+        ("name: x\nrobot: {approach_direction: [0, 0, 0]}", "approach_direction"),
+        ("name: x\nstrategy: {acquisition: normal_finding}", "desired_normals"),
+    ],
+)
+def test_bad_scenarios_raise_one_line_errors(text, fragment):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(text)
+    assert fragment in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_unknown_name_lists_shipped_scenarios():
+    with pytest.raises(ScenarioError, match="box_greedy"):
+        load_scenario("no_such_scenario")
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "drake_tactile.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["explore", "--scenario", "nope", "--no-meshcat"], "unknown scenario"),
+        (["explore", "--scenario", "box_greedy", "--object", "teapot"], "unknown object"),
+        (
+            ["explore", "--scenario", "box_greedy", "--object", "missing.obj"],
+            "mesh file not found",
+        ),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_nonzero(args, fragment, tmp_path):
+    result = _cli(*args, "--out", str(tmp_path))
+    assert result.returncode == 2
+    assert fragment in result.stderr
+    assert "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_cli_unknown_strategy_is_rejected(tmp_path):
+    result = _cli("explore", "--scenario", "box_greedy", "--strategy", "zigzag")
+    assert result.returncode != 0
+    assert "invalid choice: 'zigzag'" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_no_model_refers_to_drake_models():
+    """Nothing may download at run time: no package://drake_models anywhere."""
+    offenders = []
+    for folder in ("models", "scenarios", "drake_tactile", "apps"):
+        for path in (ROOT / folder).rglob("*"):
+            if path.is_file() and path.suffix in {
+                ".sdf", ".urdf", ".xml", ".yaml", ".py", ".obj", ".dmd"
+            }:
+                if "package://drake_models" in path.read_text(errors="ignore"):
+                    offenders.append(str(path.relative_to(ROOT)))
+    assert offenders == []

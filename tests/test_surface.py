@@ -1,0 +1,155 @@
+"""Surface extraction (surface.py): narrow band == dense grid, U of eq. (8)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_tactile.gpis import GPImplicitSurface
+from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+
+BOUNDS = np.array([[-0.25, -0.25, -0.25], [0.25, 0.25, 0.25]])
+
+
+def sphere_points(rng, n, radius):
+    d = rng.standard_normal((n, 3))
+    return radius * d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def box_points(rng, n, half):
+    half = np.asarray(half)
+    P = rng.uniform(-1, 1, (n, 3))
+    axis = rng.integers(0, 3, n)
+    rows = np.arange(n)
+    P[rows, axis] = np.sign(P[rows, axis])
+    return P * half
+
+
+def learned(surface_points, rng):
+    free = sphere_points(rng, 30, 0.3)
+    gp = GPImplicitSurface()
+    gp.add(np.vstack([surface_points, free]),
+           np.r_[np.zeros(len(surface_points)), np.ones(len(free))])
+    return gp
+
+
+@pytest.fixture(scope="module")
+def sphere_gp():
+    rng = np.random.default_rng(0)
+    return learned(sphere_points(rng, 300, 0.15), rng)
+
+
+@pytest.fixture(scope="module")
+def box_gp():
+    rng = np.random.default_rng(1)
+    return learned(box_points(rng, 400, (0.12, 0.09, 0.07)), rng)
+
+
+@pytest.mark.parametrize("name", ["sphere_gp", "box_gp"])
+def test_narrow_band_equals_dense_grid(name, request):
+    gp = request.getfixturevalue(name)
+    dense_stats, band_stats = {}, {}
+    dense = extract_surface(gp, BOUNDS, 48, narrow_band=False, stats=dense_stats)
+    band = extract_surface(gp, BOUNDS, 48, narrow_band=True, stats=band_stats)
+    assert not dense.is_empty
+    assert band.vertices.shape == dense.vertices.shape
+    np.testing.assert_allclose(band.vertices, dense.vertices, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(band.faces, dense.faces)
+    np.testing.assert_allclose(band.variance, dense.variance, rtol=1e-9)
+    assert dense_stats["evaluated_nodes"] == dense_stats["grid_nodes"] == 48**3
+    assert band_stats["evaluated_nodes"] * 5 < band_stats["grid_nodes"]
+
+
+def test_sphere_mesh_geometry_and_orientation(sphere_gp):
+    mesh = extract_surface(sphere_gp, BOUNDS, 0.01)
+    r = np.linalg.norm(mesh.vertices, axis=1)
+    np.testing.assert_allclose(r, 0.15, atol=0.01)
+    assert mesh.area == pytest.approx(4 * math.pi * 0.15**2, rel=0.05)
+    np.testing.assert_allclose(sphere_gp.mean(mesh.vertices), 0.0, atol=1e-3)
+    v, f = mesh.vertices, mesh.faces
+    normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    big = np.linalg.norm(normals, axis=1) > 1e-12
+    grad = sphere_gp.mean_gradient(v[f].mean(axis=1))
+    assert (np.einsum("ij,ij->i", normals, grad)[big] > 0).all()
+    np.testing.assert_allclose(mesh.variance, sphere_gp.variance(mesh.vertices))
+    # Closed surface: every edge is shared by exactly two faces.
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(e, axis=0, return_counts=True)
+    assert (counts == 2).all()
+    assert len(mesh.edges()) == len(counts)
+
+
+def test_resolution_int_is_node_count_and_float_is_spacing(sphere_gp):
+    bounds = np.array([[-0.25, -0.25, -0.2], [0.25, 0.25, 0.2]])
+    by_count, by_spacing = {}, {}
+    extract_surface(sphere_gp, bounds, 26, with_variance=False, stats=by_count)
+    extract_surface(sphere_gp, bounds, 0.02, with_variance=False, stats=by_spacing)
+    assert by_count["grid_nodes"] == by_spacing["grid_nodes"] == 26 * 26 * 21
+
+
+def test_no_zero_crossing_gives_empty_mesh(sphere_gp):
+    empty_gp = GPImplicitSurface()
+    for narrow_band in (True, False):
+        assert extract_surface(empty_gp, BOUNDS, 16, narrow_band=narrow_band).is_empty
+        # A box inside the sphere: the mean is negative everywhere.
+        inner = extract_surface(sphere_gp, [[-0.05] * 3, [0.05] * 3], 12,
+                                narrow_band=narrow_band)
+        assert inner.is_empty and inner.vertices.shape == (0, 3)
+    assert math.isnan(uncertainty_measure(SurfaceMesh.empty()))
+
+
+def test_without_variance(sphere_gp):
+    mesh = extract_surface(sphere_gp, BOUNDS, 24, with_variance=False)
+    assert mesh.variance is None and not mesh.is_empty
+    with pytest.raises(ValueError):
+        uncertainty_measure(mesh)
+
+
+def test_uncertainty_measure_is_area_weighted_piecewise_linear_mean():
+    # Two triangles: a unit right triangle (area 0.5) and a bigger one (area 2).
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0],
+                         [3, 0, 0], [5, 0, 0], [3, 2, 0]], dtype=float)
+    faces = np.array([[0, 1, 2], [3, 4, 5]])
+    variance = np.array([1.0, 2.0, 3.0, 0.0, 0.0, 3.0])
+    mesh = SurfaceMesh(vertices, faces, variance)
+    np.testing.assert_allclose(mesh.face_areas(), [0.5, 2.0])
+    assert mesh.area == pytest.approx(2.5)
+    assert uncertainty_measure(mesh) == pytest.approx((0.5 * 2.0 + 2.0 * 1.0) / 2.5)
+    constant = SurfaceMesh(vertices, faces, np.full(6, 0.7))
+    assert uncertainty_measure(constant) == pytest.approx(0.7)
+
+
+def test_uncertainty_measure_on_extracted_sphere(sphere_gp):
+    mesh = extract_surface(sphere_gp, BOUNDS, 32)
+    u = uncertainty_measure(mesh)
+    assert mesh.variance.min() <= u <= mesh.variance.max()
+
+
+def test_surface_mesh_helpers():
+    tet_v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=float)
+    tet_f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    mesh = SurfaceMesh(tet_v, tet_f, None)
+    edges = mesh.edges()
+    assert edges.shape == (6, 2) and (edges[:, 0] < edges[:, 1]).all()
+    assert not mesh.is_empty
+    empty = SurfaceMesh.empty()
+    assert empty.is_empty and empty.area == 0.0
+    assert empty.edges().shape == (0, 2) and empty.face_areas().shape == (0,)
+    with pytest.raises(ValueError):
+        SurfaceMesh(tet_v, np.array([[0, 1, 4]]), None)
+    with pytest.raises(ValueError):
+        SurfaceMesh(tet_v, tet_f, np.zeros(3))
+
+
+@pytest.mark.parametrize("bounds, resolution", [
+    (np.zeros((3, 3)), 10),
+    ([[0, 0, 0], [0, 1, 1]], 10),
+    ([[0, 0, 0], [1, 1, np.nan]], 10),
+    (BOUNDS, 1),
+    (BOUNDS, 0.0),
+    (BOUNDS, -0.1),
+    (BOUNDS, True),
+])
+def test_bad_grid_arguments_raise(sphere_gp, bounds, resolution):
+    with pytest.raises(ValueError):
+        extract_surface(sphere_gp, bounds, resolution)
