@@ -44,6 +44,7 @@ EXPORTED_OUTPUTS = {
         "has_surface",
         "surface_mesh",
         "uncertainty",
+        "surface_version",
     ),
     "strategy": ("direction", "acquisition_value", "goal_index"),
     "task_space_controller": ("desired_state", "surface_normal"),

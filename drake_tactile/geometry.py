@@ -129,13 +129,14 @@ def sample_triangles(
     n = int(n)
     if n < 0:
         raise ValueError(f"number of samples must be >= 0, got {n}")
-    areas = face_areas(V, F)
-    total = areas.sum()
-    if n and (not len(F) or total <= 0):
+    if n == 0:
+        empty = np.zeros((0, 3))
+        return (empty, np.zeros(0, dtype=np.int64)) if return_faces else empty
+    cdf = np.cumsum(face_areas(V, F))
+    if not len(F) or cdf[-1] <= 0:
         raise ValueError("cannot sample a mesh with zero area")
-    cdf = np.cumsum(areas) / total if len(F) else np.zeros(0)
-    idx = np.searchsorted(cdf, rng.random(n) * cdf[-1] if n else np.zeros(0))
-    idx = np.minimum(idx, len(F) - 1) if n else idx.astype(np.int64)
+    idx = np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right")
+    idx = np.minimum(idx, len(F) - 1)
     u = rng.random(n)
     v = rng.random(n)
     flip = u + v > 1.0
@@ -235,7 +236,7 @@ def closest_point_on_triangles(
         best_d = np.full(len(idx), np.inf)
         best = np.empty((len(idx), 3))
         best_c = np.empty(len(idx), dtype=np.int8)
-        for (s0, s1, ecode, c0, c1) in (
+        for s0, s1, ecode, c0, c1 in (
             (A, B, EDGE_AB, VERT_A, VERT_B),
             (B, C, EDGE_BC, VERT_B, VERT_C),
             (C, A, EDGE_CA, VERT_C, VERT_A),
@@ -264,7 +265,11 @@ def weld_vertices(vertices, faces, tol: float = 0.0):
     key = V if tol <= 0 else np.round(V / tol)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
-    return V[first], inverse[F]
+    # keep the vertices in order of first occurrence
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return V[first[order]], rank[inverse][F]
 
 
 def remove_degenerate_faces(faces) -> np.ndarray:
@@ -300,7 +305,10 @@ def watertight_defect(faces) -> str | None:
             f"(e.g. vertices {uniq[bad][0].tolist()})"
         )
     if (dcount != 1).any():
-        return "inconsistent face orientation (an edge is traversed twice in the same direction)"
+        return (
+            "inconsistent face orientation "
+            "(an edge is traversed twice in the same direction)"
+        )
     return None
 
 
@@ -327,6 +335,8 @@ class TriangleMesh:
 
     _PAIR_BUDGET = 400_000  # exact point/triangle tests per batch
     _CHUNK = 2048
+    _BRUTE_FORCE_FACES = 48
+    _KNN = 16
 
     def __init__(self, vertices, faces, *, require_watertight: bool = False):
         V, F = _as_mesh_arrays(vertices, faces)
@@ -363,7 +373,9 @@ class TriangleMesh:
 
     @property
     def bounds(self) -> np.ndarray:
-        used = self.vertices[np.unique(self.faces)] if len(self.faces) else self.vertices
+        used = (
+            self.vertices[np.unique(self.faces)] if len(self.faces) else self.vertices
+        )
         if not len(used):
             return np.full((2, 3), np.nan)
         return np.stack([used.min(axis=0), used.max(axis=0)])
@@ -415,9 +427,7 @@ class TriangleMesh:
             buckets.append((idx, cKDTree(cen[idx]), float(rad[idx].max())))
         self._accel = (A, B, C, cen, rad, buckets)
 
-    def closest_point(
-        self, points
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def closest_point(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Exact closest point on the mesh for each query point.
 
         Returns ``(closest (m,3), distance (m,), face_index (m,))``.
@@ -450,14 +460,26 @@ class TriangleMesh:
     def _closest_chunk(self, P: np.ndarray):
         A, B, C, cen, rad, buckets = self._accel
         m = len(P)
-        # 1) upper bound from a few nearest centroids per bucket
+        nf = len(A)
+        if nf <= self._BRUTE_FORCE_FACES:  # tiny meshes: test every triangle
+            q = np.repeat(np.arange(m), nf)
+            t = np.tile(np.arange(nf), m)
+            pts, d2, code = self._exact_pairs(P, q, t)
+            best = np.argmin(d2.reshape(m, nf), axis=1) + np.arange(m) * nf
+            return pts[best], np.sqrt(d2[best]), t[best], code[best]
+        # 1) K nearest centroids per bucket (one dense tree query); an upper
+        #    bound ub on the distance from the exact distance to the first few
+        knn = []
         qs, ts = [], []
         for idx, tree, _ in buckets:
-            k = min(3, len(idx))
-            _, nn = tree.query(P, k=k)
+            k = min(self._KNN, len(idx))
+            dd, nn = tree.query(P, k=k)
+            dd = np.asarray(dd).reshape(m, k)
             nn = np.asarray(nn).reshape(m, k)
-            qs.append(np.repeat(np.arange(m), k))
-            ts.append(idx[nn.reshape(-1)])
+            knn.append((dd, nn))
+            k0 = min(3, k)
+            qs.append(np.repeat(np.arange(m), k0))
+            ts.append(idx[nn[:, :k0].reshape(-1)])
         qi = np.concatenate(qs)
         ti = np.concatenate(ts)
         pts, d2, code = self._exact_pairs(P, qi, ti)
@@ -465,36 +487,47 @@ class TriangleMesh:
         np.minimum.at(ub2, qi, d2)
         ub = np.sqrt(ub2) * (1 + 1e-12) + 1e-15
         all_q, all_t, all_p, all_d, all_c = [qi], [ti], [pts], [d2], [code]
-        # 2) every triangle whose lower bound |p-c|-r does not exceed ub
-        for idx, tree, rb in buckets:
+
+        def add(q, t):
+            # keep triangles whose lower bound |p - c| - r does not exceed ub
+            lb = np.linalg.norm(P[q] - cen[t], axis=1) - rad[t]
+            keep = lb <= ub[q]
+            q, t = q[keep], t[keep]
+            if len(q):
+                p2, dd, cc = self._exact_pairs(P, q, t)
+                all_q.append(q)
+                all_t.append(t)
+                all_p.append(p2)
+                all_d.append(dd)
+                all_c.append(cc)
+
+        # 2) every triangle with |p - c| <= ub + r_bucket: from the K nearest
+        #    when they cover that ball, else from a ball query
+        for (idx, tree, rb), (dd, nn) in zip(buckets, knn, strict=True):
             radius = ub + rb
-            counts = tree.query_ball_point(P, radius, return_length=True)
+            k = dd.shape[1]
+            inball = dd[:, 3:] <= radius[:, None]
+            rows, cols = np.nonzero(inball)
+            add(rows, idx[nn[rows, cols + 3]])
+            over = np.flatnonzero(dd[:, -1] <= radius) if k < len(idx) else []
+            if not len(over):
+                continue
+            Po, ro = P[over], radius[over]
+            counts = tree.query_ball_point(Po, ro, return_length=True)
             start = 0
-            while start < m:
+            while start < len(over):
                 csum = np.cumsum(counts[start:])
                 stop = start + max(1, int(np.searchsorted(csum, self._PAIR_BUDGET)))
-                stop = min(stop, m)
-                sub = slice(start, stop)
-                lists = tree.query_ball_point(P[sub], radius[sub])
-                lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
+                stop = min(stop, len(over))
+                lists = tree.query_ball_point(Po[start:stop], ro[start:stop])
+                lens = np.fromiter(map(len, lists), dtype=np.int64, count=len(lists))
                 if lens.sum():
                     flat = np.fromiter(
                         itertools.chain.from_iterable(lists),
                         dtype=np.int64,
                         count=int(lens.sum()),
                     )
-                    q = np.repeat(np.arange(start, stop), lens)
-                    t = idx[flat]
-                    lb = np.linalg.norm(P[q] - cen[t], axis=1) - rad[t]
-                    keep = lb <= ub[q]
-                    q, t = q[keep], t[keep]
-                    if len(q):
-                        p2, dd, cc = self._exact_pairs(P, q, t)
-                        all_q.append(q)
-                        all_t.append(t)
-                        all_p.append(p2)
-                        all_d.append(dd)
-                        all_c.append(cc)
+                    add(np.repeat(over[start:stop], lens), idx[flat])
                 start = stop
         q = np.concatenate(all_q)
         t = np.concatenate(all_t)
@@ -651,9 +684,7 @@ def _load_stl(p: pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
     if len(data) >= 84:
         (count,) = struct.unpack("<I", data[80:84])
         if len(data) == 84 + 50 * count:
-            rec = np.dtype(
-                [("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")]
-            )
+            rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
             arr = np.frombuffer(data, dtype=rec, count=count, offset=84)
             tri = arr["v"].astype(float)
     if tri is None:
@@ -693,7 +724,9 @@ def load_mesh(path, *, require_watertight: bool = False):
     elif ext == ".stl":
         V, F = _load_stl(p)
     else:
-        raise ValueError(f"unsupported mesh format '{p.suffix}' ({p}); use .obj or .stl")
+        raise ValueError(
+            f"unsupported mesh format '{p.suffix}' ({p}); use .obj or .stl"
+        )
     V, F = weld_vertices(V, F)
     F = remove_degenerate_faces(F)
     if not len(F):
@@ -748,7 +781,9 @@ def write_stl(path, vertices, faces, *, binary: bool = True) -> pathlib.Path:
     return p
 
 
-def chordal_subdivisions(radius: float, span: float, tol: float, max_step: float = math.pi) -> int:
+def chordal_subdivisions(
+    radius: float, span: float, tol: float, max_step: float = math.pi
+) -> int:
     """Number of equal chords approximating an arc of ``radius`` and angular
     ``span`` with sagitta <= ``tol`` and angle step <= ``max_step``."""
     if radius <= 0 or span <= 0:

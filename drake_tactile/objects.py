@@ -41,6 +41,7 @@ import pathlib
 
 import numpy as np
 from scipy.optimize import brentq
+from scipy.special import elliprg
 
 from . import geometry
 
@@ -186,7 +187,9 @@ class GroundTruthObject(abc.ABC):
         cp, sd = self._closest_local(_points(P) - self._position)
         return cp + self._position, sd
 
-    def sample_surface(self, n: int, rng=None, include_support: bool = False) -> np.ndarray:
+    def sample_surface(
+        self, n: int, rng=None, include_support: bool = False
+    ) -> np.ndarray:
         """``n`` points uniform by area on the surface (``(n, 3)``).
 
         ``rng`` is a ``np.random.Generator`` (an int seed or ``None`` is
@@ -206,7 +209,9 @@ class GroundTruthObject(abc.ABC):
             return np.zeros(len(Q), dtype=bool)
         return self._support_local(Q, float(tol))
 
-    def triangle_mesh(self, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def triangle_mesh(
+        self, resolution: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Watertight outward-CCW triangle mesh ``(V (V,3), F (F,3))`` in
         world coordinates; ``resolution`` = max chordal error [m]."""
         key = None if resolution is None else float(resolution)
@@ -249,24 +254,23 @@ class GroundTruthObject(abc.ABC):
         return d
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.describe().items() if k != "shape")
+        args = ", ".join(
+            f"{k}={v!r}" for k, v in self.describe().items() if k != "shape"
+        )
         return f"{type(self).__name__}({args})"
 
 
 # --------------------------------------------------------------------------
 # box
 # --------------------------------------------------------------------------
+# two triangles per face: -z, +z, -y, +y, +x, -x (vertex ids as in Box._mesh_local)
+# fmt: off
 _BOX_FACES = np.array(
-    [
-        [0, 2, 1], [0, 3, 2],  # -z
-        [4, 5, 6], [4, 6, 7],  # +z
-        [0, 1, 5], [0, 5, 4],  # -y
-        [2, 3, 7], [2, 7, 6],  # +y
-        [1, 2, 6], [1, 6, 5],  # +x
-        [0, 4, 7], [0, 7, 3],  # -x
-    ],
+    [[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+     [2, 3, 7], [2, 7, 6], [1, 2, 6], [1, 6, 5], [0, 4, 7], [0, 7, 3]],
     dtype=np.int64,
 )
+# fmt: on
 
 
 class Box(GroundTruthObject):
@@ -279,7 +283,9 @@ class Box(GroundTruthObject):
 
     name = "box"
 
-    def __init__(self, size=(0.5, 0.5, 0.25), position=(0.0, 0.0, 0.0), on_support=False):
+    def __init__(
+        self, size=(0.5, 0.5, 0.25), position=(0.0, 0.0, 0.0), on_support=False
+    ):
         super().__init__(position)
         self.size = _positive3(size, "box size")
         self.half = self.size / 2.0
@@ -320,9 +326,12 @@ class Box(GroundTruthObject):
         """(axis, sign, area) for the six faces; face 0 is the bottom."""
         sx, sy, sz = self.size
         return [
-            (2, -1.0, sx * sy), (2, 1.0, sx * sy),
-            (1, -1.0, sx * sz), (1, 1.0, sx * sz),
-            (0, -1.0, sy * sz), (0, 1.0, sy * sz),
+            (2, -1.0, sx * sy),
+            (2, 1.0, sx * sy),
+            (1, -1.0, sx * sz),
+            (1, 1.0, sx * sz),
+            (0, -1.0, sy * sz),
+            (0, 1.0, sy * sz),
         ]
 
     def _sample_local(self, n, rng, include_support):
@@ -349,8 +358,14 @@ class Box(GroundTruthObject):
         hx, hy, hz = self.half
         V = np.array(
             [
-                [-hx, -hy, -hz], [hx, -hy, -hz], [hx, hy, -hz], [-hx, hy, -hz],
-                [-hx, -hy, hz], [hx, -hy, hz], [hx, hy, hz], [-hx, hy, hz],
+                [-hx, -hy, -hz],
+                [hx, -hy, -hz],
+                [hx, hy, -hz],
+                [-hx, hy, -hz],
+                [-hx, -hy, hz],
+                [hx, -hy, hz],
+                [hx, hy, hz],
+                [-hx, hy, hz],
             ]
         )
         return V, _BOX_FACES.copy()
@@ -372,18 +387,43 @@ def _icosahedron() -> tuple[np.ndarray, np.ndarray]:
     t = (1.0 + math.sqrt(5.0)) / 2.0
     V = np.array(
         [
-            [-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0],
-            [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
-            [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1],
+            [-1, t, 0],
+            [1, t, 0],
+            [-1, -t, 0],
+            [1, -t, 0],
+            [0, -1, t],
+            [0, 1, t],
+            [0, -1, -t],
+            [0, 1, -t],
+            [t, 0, -1],
+            [t, 0, 1],
+            [-t, 0, -1],
+            [-t, 0, 1],
         ],
         dtype=float,
     )
     F = np.array(
         [
-            [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-            [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-            [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-            [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
         ],
         dtype=np.int64,
     )
@@ -418,7 +458,9 @@ def _geodesic_sphere(freq: int) -> tuple[np.ndarray, np.ndarray]:
     )
     pts = pts.reshape(-1, 3)
     pts /= np.linalg.norm(pts, axis=1, keepdims=True)
-    faces = (tri[None, :, :] + (np.arange(len(F0)) * len(ij))[:, None, None]).reshape(-1, 3)
+    faces = (tri[None, :, :] + (np.arange(len(F0)) * len(ij))[:, None, None]).reshape(
+        -1, 3
+    )
     V, F = geometry.weld_vertices(pts, faces, tol=1e-9)
     return V, F
 
@@ -428,8 +470,13 @@ def _max_chord_error(sd_fn, V, F) -> float:
     midpoints, interior points)."""
     bary = np.array(
         [
-            [1 / 3, 1 / 3, 1 / 3], [0.5, 0.5, 0], [0, 0.5, 0.5], [0.5, 0, 0.5],
-            [2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3],
+            [1 / 3, 1 / 3, 1 / 3],
+            [0.5, 0.5, 0],
+            [0, 0.5, 0.5],
+            [0.5, 0, 0.5],
+            [2 / 3, 1 / 6, 1 / 6],
+            [1 / 6, 2 / 3, 1 / 6],
+            [1 / 6, 1 / 6, 2 / 3],
         ]
     )
     T = V[F]  # (F,3,3)
@@ -502,28 +549,32 @@ class Sphere(GroundTruthObject):
         return 4.0 * math.pi * self.radius**2
 
 
-def _bisect_root(nums: list[np.ndarray], rs: list[float], g: np.ndarray) -> np.ndarray:
-    """Eberly's GetRoot: the root s of sum_i (n_i / (s + r_i))^2 = 1 with
-    r_last = 1, bracketed in [z_last - 1, 0] (g < 0) or
-    [z_last - 1, |n| - 1] (g > 0); bisection to full double precision."""
-    s0 = nums[-1] - 1.0
+def _bisect_root(
+    nums: list[np.ndarray], offs: list[float], g: np.ndarray
+) -> np.ndarray:
+    """Eberly's GetRoot, written in u = s + 1 to avoid cancellation.
+
+    Solves sum_i (n_i / (u + o_i))^2 = 1 for u > 0, where o_i = r_i - 1 >= 0
+    (o_last = 0, n_last = z_last > 0).  The root is bracketed by
+    [z_last, 1] (g < 0) or [z_last, |n|] (g >= 0); bisection (geometric while
+    the bracket spans more than a factor 4) to full relative precision.
+    """
+    u0 = nums[-1].copy()
     length = np.sqrt(sum(n * n for n in nums))
-    s1 = np.where(g < 0, 0.0, length - 1.0)
+    u1 = np.where(g < 0, 1.0, np.maximum(length, u0))
     active = np.ones(len(g), dtype=bool)
-    s = 0.5 * (s0 + s1)
+    eps = np.finfo(float).eps
+    u = 0.5 * (u0 + u1)
     for _ in range(2200):
-        s = 0.5 * (s0 + s1)
-        f = sum((n / (s + r)) ** 2 for n, r in zip(nums, rs, strict=True)) - 1.0
-        width = s1 - s0
-        done = (s == s0) | (s == s1) | (f == 0) | (
-            width <= 2.0 * np.finfo(float).eps * np.maximum(1.0, np.abs(s))
-        )
+        u = np.where(u1 > 4.0 * u0, np.sqrt(u0 * u1), 0.5 * (u0 + u1))
+        f = sum((n / (u + o)) ** 2 for n, o in zip(nums, offs, strict=True)) - 1.0
+        done = (u <= u0) | (u >= u1) | (f == 0) | (u1 - u0 <= 2.0 * eps * u)
         active &= ~done
         if not active.any():
             break
-        s0 = np.where(active & (f > 0), s, s0)
-        s1 = np.where(active & (f < 0), s, s1)
-    return s
+        u0 = np.where(active & (f > 0), u, u0)
+        u1 = np.where(active & (f < 0), u, u1)
+    return u
 
 
 def _ellipse_closest(e0: float, e1: float, y0: np.ndarray, y1: np.ndarray):
@@ -537,9 +588,10 @@ def _ellipse_closest(e0: float, e1: float, y0: np.ndarray, y1: np.ndarray):
         z0, z1 = a0 / e0, a1 / e1
         g = z0 * z0 + z1 * z1 - 1.0
         r0 = (e0 / e1) ** 2
-        s = _bisect_root([r0 * z0, z1], [r0, 1.0], g)
-        b0 = r0 * a0 / (s + r0)
-        b1 = a1 / (s + 1.0)
+        o0 = (e0 - e1) * (e0 + e1) / (e1 * e1)  # r0 - 1 without cancellation
+        u = _bisect_root([r0 * z0, z1], [o0, 0.0], g)
+        b0 = r0 * a0 / (u + o0)
+        b1 = a1 / u
         on = g == 0
         b0[on], b1[on] = a0[on], a1[on]
         x0[gen], x1[gen] = b0, b1
@@ -570,9 +622,12 @@ def _ellipsoid_closest(e: np.ndarray, y: np.ndarray) -> np.ndarray:
         z = a / e
         g = (z * z).sum(axis=1) - 1.0
         r0, r1 = (e0 / e2) ** 2, (e1 / e2) ** 2
-        s = _bisect_root([r0 * z[:, 0], r1 * z[:, 1], z[:, 2]], [r0, r1, 1.0], g)
+        o0 = (e0 - e2) * (e0 + e2) / (e2 * e2)
+        o1 = (e1 - e2) * (e1 + e2) / (e2 * e2)
+        u = _bisect_root([r0 * z[:, 0], r1 * z[:, 1], z[:, 2]], [o0, o1, 0.0], g)
         b = np.stack(
-            [r0 * a[:, 0] / (s + r0), r1 * a[:, 1] / (s + r1), a[:, 2] / (s + 1.0)], axis=1
+            [r0 * a[:, 0] / (u + o0), r1 * a[:, 1] / (u + o1), a[:, 2] / u],
+            axis=1,
         )
         b[g == 0] = a[g == 0]
         x[m] = b
@@ -646,17 +701,27 @@ class Ellipsoid(GroundTruthObject):
             k = int(1.3 * (n - len(out))) + 16
             u = rng.normal(size=(k, 3))
             u /= np.linalg.norm(u, axis=1, keepdims=True)
-            g = np.sqrt((b * c * u[:, 0]) ** 2 + (a * c * u[:, 1]) ** 2 + (a * b * u[:, 2]) ** 2)
+            g = np.sqrt(
+                (b * c * u[:, 0]) ** 2 + (a * c * u[:, 1]) ** 2 + (a * b * u[:, 2]) ** 2
+            )
             keep = rng.random(k) * gmax < g
             out = np.concatenate([out, u[keep] * self.radii])
         return out[:n]
 
     def _mesh_local(self, tol):
-        return _refined_geodesic(self._sd_local, self.radii, float(self.radii.max()), tol)
+        return _refined_geodesic(
+            self._sd_local, self.radii, float(self.radii.max()), tol
+        )
 
     @property
     def volume(self):
         return 4.0 / 3.0 * math.pi * float(np.prod(self.radii))
+
+    @property
+    def area(self):
+        # S = 4 pi abc R_G(a^-2, b^-2, c^-2) (Carlson's symmetric integral)
+        a, b, c = self.radii
+        return float(4.0 * math.pi * a * b * c * elliprg(a**-2, b**-2, c**-2))
 
 
 # --------------------------------------------------------------------------
@@ -718,7 +783,9 @@ class _Arc:
         self.span = abs(self.phi1 - self.phi0)
         self.start = self._at(self.phi0)
         self.end = self._at(self.phi1)
-        self.normal_start = self.s * np.array([math.cos(self.phi0), math.sin(self.phi0)])
+        self.normal_start = self.s * np.array(
+            [math.cos(self.phi0), math.sin(self.phi0)]
+        )
         self.normal_end = self.s * np.array([math.cos(self.phi1), math.sin(self.phi1)])
         self.length = self.rho * self.span
         rs = [self.start[0], self.end[0]]
@@ -769,7 +836,9 @@ class _Arc:
         return float(half * np.sum(w * r * r * dz))
 
     def polyline(self, tol, max_len):
-        k = geometry.chordal_subdivisions(self.rho, self.span, tol, max_step=math.pi / 8)
+        k = geometry.chordal_subdivisions(
+            self.rho, self.span, tol, max_step=math.pi / 8
+        )
         k = max(k, math.ceil(self.length / max_len - 1e-9))
         return self.point(np.linspace(0.0, 1.0, k + 1))
 
@@ -838,7 +907,9 @@ class _Profile:
                 got = np.concatenate([got, pts[keep]])
             rz[idx] = got[: len(idx)]
         theta = rng.random(n) * _TWO_PI
-        return np.stack([rz[:, 0] * np.cos(theta), rz[:, 0] * np.sin(theta), rz[:, 1]], axis=1)
+        return np.stack(
+            [rz[:, 0] * np.cos(theta), rz[:, 0] * np.sin(theta), rz[:, 1]], axis=1
+        )
 
     @property
     def volume(self):
@@ -906,7 +977,9 @@ class _RevolutionObject(GroundTruthObject):
         return cp, sd
 
     def _sample_local(self, n, rng, include_support):
-        return self._profile.sample(n, rng, include_support or self.support_height is None)
+        return self._profile.sample(
+            n, rng, include_support or self.support_height is None
+        )
 
     def _mesh_local(self, tol):
         return self._profile.mesh(tol)
@@ -935,7 +1008,9 @@ class Cylinder(_RevolutionObject):
 
     name = "cylinder"
 
-    def __init__(self, radius=0.1, height=0.2, position=(0.0, 0.0, 0.0), on_support=False):
+    def __init__(
+        self, radius=0.1, height=0.2, position=(0.0, 0.0, 0.0), on_support=False
+    ):
         super().__init__(position)
         self.radius = _positive(radius, "cylinder radius")
         self.height = _positive(height, "cylinder height")
@@ -957,7 +1032,11 @@ class Cylinder(_RevolutionObject):
         return float(self._position[2] - self.height / 2.0)
 
     def _params(self):
-        return {"radius": self.radius, "height": self.height, "on_support": self.on_support}
+        return {
+            "radius": self.radius,
+            "height": self.height,
+            "on_support": self.on_support,
+        }
 
     def _bounds_local(self):
         r, h = self.radius, self.height / 2.0
@@ -1004,7 +1083,8 @@ class SaladBowl(_RevolutionObject):
         H = _positive(height, "salad bowl height")
         t = _positive(wall_thickness, "salad bowl wall_thickness")
         fd = _positive(foot_diameter, "salad bowl foot_diameter")
-        self.diameter, self.height, self.wall_thickness, self.foot_diameter = D, H, t, fd
+        self.diameter, self.height = D, H
+        self.wall_thickness, self.foot_diameter = t, fd
         R, rf = D / 2.0, fd / 2.0
         if t >= H / 3.0 or t >= R / 3.0:
             raise ValueError(
@@ -1101,7 +1181,9 @@ class MeshObject(GroundTruthObject):
         else:
             sh = float(support_height)
             if not math.isfinite(sh):
-                raise ValueError(f"support_height must be finite or None, got {support_height!r}")
+                raise ValueError(
+                    f"support_height must be finite or None, got {support_height!r}"
+                )
             self._support_height = sh
             zl = sh - self._position[2]
             fz = mesh.vertices[mesh.faces, 2]
@@ -1132,7 +1214,9 @@ class MeshObject(GroundTruthObject):
         if w.sum() <= 0:
             raise ValueError("mesh has no surface area to sample")
         keep = np.flatnonzero(w > 0)
-        return geometry.sample_triangles(self._mesh.vertices, self._mesh.faces[keep], n, rng)
+        return geometry.sample_triangles(
+            self._mesh.vertices, self._mesh.faces[keep], n, rng
+        )
 
     def _support_local(self, Q, tol):
         _, dist, face = self._mesh.closest_point(Q)
@@ -1178,9 +1262,7 @@ def make_object(shape: str, **params) -> GroundTruthObject:
     """
     key = str(shape).strip().lower().replace("-", "_")
     if key not in SHAPES:
-        raise ValueError(
-            f"unknown shape {shape!r}; valid shapes: {', '.join(SHAPES)}"
-        )
+        raise ValueError(f"unknown shape {shape!r}; valid shapes: {', '.join(SHAPES)}")
     cls = SHAPES[key]
     valid = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
     unknown = sorted(set(params) - set(valid))

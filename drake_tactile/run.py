@@ -32,6 +32,11 @@ from drake_tactile.scene import scenario_object
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
 
+# Surface-error sampling density while running (the final score uses the
+# metrics module's denser default).
+LOOP_SAMPLES_PER_M2 = 3e4
+
+
 @dc.dataclass
 class Sample:
     """One row of run.json's samples (one per GP update)."""
@@ -114,7 +119,7 @@ def run(
     bar = _Progress(progress, stop.max_travel)
     sim_wall = 0.0
     metric_wall = 0.0
-    last_mesh = None
+    last_version = 0
     reason = "time budget"
     k = 0
     while True:
@@ -127,17 +132,23 @@ def run(
         simulator.AdvanceTo(t_next)
         sim_wall += time.perf_counter() - start
 
-        mesh = port("surface_mesh")
         u = _finite_or_none(port("uncertainty")[0])
+        version = int(port("surface_version")[0])
         errors = None
-        if mesh is not last_mesh and not mesh.is_empty:
-            start = time.perf_counter()
-            errors = surface_error(
-                mesh, obj, ignore_support=True, z_min=_metrics_z_min(scenario),
-                seed=scenario.seed,
-            )
-            metric_wall += time.perf_counter() - start
-            last_mesh = mesh
+        if version != last_version:
+            last_version = version
+            mesh = port("surface_mesh")
+            if not mesh.is_empty:
+                start = time.perf_counter()
+                errors = surface_error(
+                    mesh,
+                    obj,
+                    ignore_support=True,
+                    z_min=_metrics_z_min(scenario),
+                    samples_per_m2=LOOP_SAMPLES_PER_M2,
+                    seed=scenario.seed,
+                )
+                metric_wall += time.perf_counter() - start
         force = port("contact_force")
         travel = float(port("travel")[0])
         sample = Sample(

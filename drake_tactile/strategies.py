@@ -409,6 +409,10 @@ class GlobalStrategy:
         """The planned path (k, 3) from x0 to the acquisition maximum (29)."""
         return self.plan_details(gp, mesh, x0).path
 
+    def receding_horizon(self, path, length: float | None = None) -> np.ndarray:
+        """:func:`receding_horizon` of ``path`` at ``length`` (default ``horizon``)."""
+        return receding_horizon(path, self.horizon if length is None else length)
+
     def horizon_path(self, gp, mesh, x0) -> np.ndarray:
         """The first ``horizon`` metres of :meth:`plan`, (j, 3)."""
         return receding_horizon(self.plan(gp, mesh, x0), self.horizon)

@@ -143,12 +143,14 @@ def _grid(bounds, resolution) -> tuple[np.ndarray, float, tuple[int, int, int]]:
         raise ValueError("resolution must be a spacing (float) or a node count (int)")
     if isinstance(resolution, (int, np.integer)):
         if resolution < 2:
-            raise ValueError(f"resolution as a node count must be >= 2, got {resolution}")
+            raise ValueError(
+                f"resolution as a node count must be >= 2, got {resolution}")
         h = float(ext.max()) / (int(resolution) - 1)
     else:
         h = float(resolution)
         if not math.isfinite(h) or h <= 0:
-            raise ValueError(f"resolution as a spacing must be positive, got {resolution!r}")
+            raise ValueError(
+                f"resolution as a spacing must be positive, got {resolution!r}")
     counts = np.maximum(np.floor(ext / h + 1e-9).astype(int) + 1, 2)
     return lo.copy(), h, tuple(int(c) for c in counts)
 

@@ -462,5 +462,8 @@ def test_global_strategy_on_gp_mesh(sphere_gp_and_mesh):
     np.testing.assert_array_equal(details.path[0], x0)
     short = strategy.horizon_path(gp, mesh, x0)
     assert arc_lengths(short)[-1] == pytest.approx(0.05)
+    np.testing.assert_array_equal(strategy.receding_horizon(details.path), short)
+    cut = strategy.receding_horizon(details.path, 0.03)
+    assert arc_lengths(cut)[-1] == pytest.approx(0.03)
     d = direction_along_path(details.path, x0, 0.02)
     assert 0.0 < np.linalg.norm(d) <= 0.02 + 1e-12  # x0 is the path's start

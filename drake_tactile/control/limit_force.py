@@ -8,7 +8,7 @@ motion"). This is the integral law of the sliding prototype
     state      e >= 0                               [N s]
     F > F_lim: de/dt = F - F_lim                    (grow while above the limit)
     F <= F_lim: de/dt = -min(F_lim - F, e / tau)    (release)
-    torque     u_f = k_f e J_pos^T n_c              [N m] or [N]
+    torque     u_f = (k_f e + k_p (F - F_lim)_+) J_pos^T n_c    [N m] or [N]
 
 ``F`` is the measured normal contact force magnitude (>= 0) and ``n_c`` the
 measured *outward* contact normal (unit, from the object toward the tip: the
@@ -52,6 +52,10 @@ class LimitForceConfig:
     gain: float = 50.0
     # tau [s]: release time constant of e once the force is below the limit.
     decay_time: float = 0.2
+    # k_p [-]: immediate pull-back per newton of excess force, (F - F_lim)_+.
+    # It is continuous in F (zero at and below the limit), so it adds no
+    # switching; it halves a sudden overshoot while the integral catches up.
+    proportional_gain: float = 0.0
     # Anti-windup bound on e [N s]; the pull never exceeds gain * max_state
     # (10 N with the defaults).
     max_state: float = 0.2
@@ -66,6 +70,8 @@ class LimitForceConfig:
             raise ValueError("gain must be >= 0")
         if not self.decay_time > 0.0:
             raise ValueError("decay_time must be > 0")
+        if not self.proportional_gain >= 0.0:
+            raise ValueError("proportional_gain must be >= 0")
         if not self.max_state >= 0.0:
             raise ValueError("max_state must be >= 0")
 
@@ -108,9 +114,10 @@ def limit_force_update(
     return min(max(e_new, 0.0), config.max_state)
 
 
-def limit_force_pull(e: float, config: LimitForceConfig) -> float:
-    """The Cartesian pull-back force ``k_f e`` [N] the torque realises."""
-    return config.gain * float(e)
+def limit_force_pull(e: float, config: LimitForceConfig, force: float = 0.0) -> float:
+    """The Cartesian pull-back force ``k_f e + k_p (F - F_lim)_+`` [N]."""
+    excess = max(float(force) - config.force_limit, 0.0)
+    return config.gain * float(e) + config.proportional_gain * excess
 
 
 def limit_force_torque(
@@ -118,8 +125,9 @@ def limit_force_torque(
     J_pos: np.ndarray,
     contact_normal: np.ndarray,
     config: LimitForceConfig,
+    force: float = 0.0,
 ) -> np.ndarray:
-    """``u_f = k_f e J_pos^T n_c`` (n,): pulls the tip back along n_c.
+    """``u_f = (k_f e + k_p (F - F_lim)_+) J_pos^T n_c`` (n,): pulls back along n_c.
 
     Args:
         e: integral state from ``limit_force_update`` [N s].
@@ -128,10 +136,12 @@ def limit_force_torque(
             normalised here. While e > 0 after contact is lost, pass the last
             measured normal (a zero normal gives zero torque and would make
             u_f jump).
+        force: the measured force magnitude F [N] for the proportional part.
     """
     J_pos = np.asarray(J_pos, dtype=float)
     n = np.asarray(contact_normal, dtype=float).reshape(3)
     norm = float(np.sqrt(n @ n))
-    if e <= 0.0 or norm < 1e-12:
+    pull = limit_force_pull(e, config, force)
+    if pull <= 0.0 or norm < 1e-12:
         return np.zeros(J_pos.shape[1])
-    return (config.gain * float(e) / norm) * (J_pos.T @ n)
+    return (pull / norm) * (J_pos.T @ n)

@@ -25,7 +25,8 @@ class GpSurfaceEstimator(LeafSystem):
 
     Every ``surface_period`` it extracts the zero level set (marching cubes)
     and the uncertainty measure (8); ``uncertainty`` is NaN until a surface
-    exists.
+    exists, and ``surface_version`` counts the extractions (readers use it to
+    tell a new surface from the last one: port values are copies).
 
     .. pydrake_system::
 
@@ -40,6 +41,7 @@ class GpSurfaceEstimator(LeafSystem):
         - has_surface
         - surface_mesh
         - uncertainty
+        - surface_version
     """
 
     def __init__(self, *, config: GpConfig):
@@ -57,7 +59,7 @@ class GpSurfaceEstimator(LeafSystem):
         )
         self._model = self.DeclareAbstractState(AbstractValue.Make(model))
         self._surface = self.DeclareAbstractState(
-            AbstractValue.Make((SurfaceMesh.empty(), float("nan")))
+            AbstractValue.Make((SurfaceMesh.empty(), float("nan"), 0))
         )
         # [num_points, number of on-surface points]
         self._counts = self.DeclareDiscreteState(2)
@@ -96,6 +98,12 @@ class GpSurfaceEstimator(LeafSystem):
             lambda context, out: out.SetAtIndex(0, self._surface_value(context)[1]),
             prerequisites_of_calc={self.abstract_state_ticket(self._surface)},
         )
+        self.DeclareVectorOutputPort(
+            "surface_version",
+            1,
+            lambda context, out: out.SetAtIndex(0, self._surface_value(context)[2]),
+            prerequisites_of_calc={self.abstract_state_ticket(self._surface)},
+        )
 
     def _surface_value(self, context):
         return context.get_abstract_state(self._surface).get_value()
@@ -123,6 +131,8 @@ class GpSurfaceEstimator(LeafSystem):
         mesh = extract_surface(
             model, self._bounds, float(self._config.surface_resolution)
         )
-        value = (mesh, uncertainty_measure(mesh) if not mesh.is_empty else np.nan)
+        version = self._surface_value(context)[2] + 1
+        u = uncertainty_measure(mesh) if not mesh.is_empty else np.nan
+        value = (mesh, u, version)
         state.get_mutable_abstract_state(self._surface).set_value(value)
         return EventStatus.Succeeded()

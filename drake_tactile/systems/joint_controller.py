@@ -70,6 +70,7 @@ class JointPdLimitForceController(LeafSystem):
             force_limit=config.force_limit,
             gain=config.limit_force_gain,
             decay_time=config.limit_force_decay_time,
+            proportional_gain=config.limit_force_proportional_gain,
         )
         self._dt = float(time_step)
 
@@ -89,6 +90,7 @@ class JointPdLimitForceController(LeafSystem):
                 self._robot_state.ticket(),
                 self._desired_state.ticket(),
                 self._surface_normal.ticket(),
+                self._contact_force.ticket(),
                 self.discrete_state_ticket(self._force_state),
             },
         )
@@ -118,7 +120,8 @@ class JointPdLimitForceController(LeafSystem):
         p = contact_compliance_direction(J, self._surface_normal.Eval(context))
         kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
         s = context.get_discrete_state(self._force_state).get_value()
-        u_f = limit_force_torque(s[0], J, s[1:], self._limit)
+        force = float(np.linalg.norm(self._contact_force.Eval(context)))
+        u_f = limit_force_torque(s[0], J, s[1:], self._limit, force)
         tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat,
                         self._kd, u_f)
         if self._spec.controller_gravity_compensation:

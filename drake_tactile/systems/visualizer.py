@@ -59,6 +59,7 @@ class SurfaceVisualizer(LeafSystem):
         name: SurfaceVisualizer
         input_ports:
         - surface_mesh
+        - surface_version
         - gp_model
         - tip_position
         - contact_point
@@ -74,6 +75,7 @@ class SurfaceVisualizer(LeafSystem):
         self._surface_mesh = self.DeclareAbstractInputPort(
             "surface_mesh", AbstractValue.Make(SurfaceMesh.empty())
         )
+        self._surface_version = self.DeclareVectorInputPort("surface_version", 1)
         self._gp_model = self.DeclareAbstractInputPort(
             "gp_model", AbstractValue.Make(object())
         )
@@ -86,7 +88,7 @@ class SurfaceVisualizer(LeafSystem):
         self._reset()
 
     def _reset(self):
-        self._last_mesh = None
+        self._last_version = 0
         self._surface_count = 0
         self._path: list[np.ndarray] = []
         self._path_chunks = 0
@@ -125,10 +127,13 @@ class SurfaceVisualizer(LeafSystem):
         return EventStatus.Succeeded()
 
     def _draw_surface(self, context, t):
-        mesh = self._surface_mesh.Eval(context)
-        if mesh is self._last_mesh or mesh.is_empty:
+        version = int(self._surface_version.Eval(context)[0])
+        if version == self._last_version:
             return
-        self._last_mesh = mesh
+        self._last_version = version
+        mesh = self._surface_mesh.Eval(context)
+        if mesh.is_empty:
+            return
         gp = self._gp_model.Eval(context)
         prior = 1.0 / gp.length_scale
         variance = mesh.variance if mesh.variance is not None else np.zeros(len(mesh.vertices))
@@ -216,9 +221,8 @@ def add_visualization(builder, scene_graph, meshcat, scenario, spec) -> None:
     builder.Connect(
         estimator.GetOutputPort("surface_mesh"), visualizer.GetInputPort("surface_mesh")
     )
-    builder.Connect(
-        estimator.GetOutputPort("gp_model"), visualizer.GetInputPort("gp_model")
-    )
+    for name in ("gp_model", "surface_version"):
+        builder.Connect(estimator.GetOutputPort(name), visualizer.GetInputPort(name))
     for name in ("tip_position", "contact_point"):
         builder.Connect(sensor.GetOutputPort(name), visualizer.GetInputPort(name))
     builder.Connect(
