@@ -45,7 +45,9 @@ def _apply_overrides(scenario, args):
             path = Path(args.object).resolve()
             if not path.exists():
                 raise FileNotFoundError(f"mesh file not found: {args.object}")
-            scenario.object = ObjectConfig(shape="mesh", position=position, path=str(path))
+            scenario.object = ObjectConfig(
+                shape="mesh", position=position, path=str(path)
+            )
         else:
             raise ValueError(
                 f"unknown object '{args.object}'; use one of {', '.join(_SHAPES)} "
@@ -119,18 +121,28 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     def add_run_flags(p, default_scenario=None):
-        p.add_argument("--scenario", default=default_scenario, required=default_scenario is None,
-                       help="shipped scenario name, YAML file, or YAML string")
-        p.add_argument("--out", default="out/" + (default_scenario or "run"),
-                       help="output directory")
+        p.add_argument(
+            "--scenario",
+            default=default_scenario,
+            required=default_scenario is None,
+            help="shipped scenario name, YAML file, or YAML string",
+        )
+        p.add_argument(
+            "--out",
+            default="out/" + (default_scenario or "run"),
+            help="output directory",
+        )
         p.add_argument("--strategy", choices=["greedy", "global"])
         p.add_argument("--object", help=f"{', '.join(_SHAPES)} or a .obj/.stl path")
         p.add_argument("--seed", type=int)
         p.add_argument("--max-travel", type=float, help="travel budget [m]")
         p.add_argument("--sim-time", type=float, help="simulated-time budget [s]")
         p.add_argument("--no-meshcat", action="store_true", help="no visualization")
-        p.add_argument("--wait", action="store_true",
-                       help="keep Meshcat serving after the run until Enter")
+        p.add_argument(
+            "--wait",
+            action="store_true",
+            help="keep Meshcat serving after the run until Enter",
+        )
         p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     explore = sub.add_parser("explore", help="run one exploration scenario")
@@ -170,4 +182,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

@@ -20,10 +20,10 @@ from drake_tactile.robots import add_cylinder_robot, cylinder_robot_spec
 from drake_tactile.scene import add_scene, scenario_object
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
+from drake_tactile.systems.monitor import ExplorationMonitor
 from drake_tactile.systems.strategy import ExplorationStrategy
 from drake_tactile.systems.tactile_sensor import TactileSensor
 from drake_tactile.systems.task_space import TaskSpaceController
-from drake_tactile.systems.monitor import ExplorationMonitor
 
 SUBSYSTEMS = (
     "plant",

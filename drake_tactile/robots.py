@@ -86,7 +86,7 @@ def cylinder_robot_spec(plant, scenario, handles) -> RobotSpec:
         start = start + rng.normal(0.0, scenario.start_jitter, 3)
     names = ["x_joint", "y_joint", "z_joint", "roll_joint", "pitch_joint", "yaw_joint"]
     joints = [plant.GetJointByName(n, instance) for n in names]
-    for joint, value in zip(joints, [*start, 0.0, 0.0, 0.0]):
+    for joint, value in zip(joints, [*start, 0.0, 0.0, 0.0], strict=True):
         q0[joint.position_start()] = value
     controlled = np.array([j.position_start() for j in joints])
     kp = np.array([c.kp_translation] * 3 + [c.kp_rotation] * 3)

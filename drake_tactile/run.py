@@ -31,7 +31,6 @@ from drake_tactile.scenario import Scenario, scenario_to_dict
 from drake_tactile.scene import scenario_object
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
-
 # Surface-error sampling density while running (the final score uses the
 # metrics module's denser default).
 LOOP_SAMPLES_PER_M2 = 3e4
@@ -184,14 +183,19 @@ def run(
     final_u = uncertainty_measure(final_mesh) if not final_mesh.is_empty else None
     final_errors = (
         surface_error(
-            final_mesh, obj, ignore_support=True, z_min=_metrics_z_min(scenario),
+            final_mesh,
+            obj,
+            ignore_support=True,
+            z_min=_metrics_z_min(scenario),
             seed=scenario.seed,
         )
         if not final_mesh.is_empty
         else None
     )
     first_contact = _finite_or_none(port("first_contact_time")[0])
-    after = [s for s in samples if first_contact is not None and s.time_s >= first_contact]
+    after = [
+        s for s in samples if first_contact is not None and s.time_s >= first_contact
+    ]
     summary = {
         "stop_reason": reason,
         "travel_m": samples[-1].travel_m if samples else 0.0,
@@ -215,7 +219,9 @@ def run(
         "wall_time_s": sim_wall + metric_wall,
         "simulation_wall_time_s": sim_wall,
         "metrics_wall_time_s": metric_wall,
-        "realtime_factor": float(context.get_time()) / sim_wall if sim_wall > 0 else 0.0,
+        "realtime_factor": float(context.get_time()) / sim_wall
+        if sim_wall > 0
+        else 0.0,
     }
     record = {
         "scenario": scenario_to_dict(scenario),

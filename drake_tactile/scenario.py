@@ -7,7 +7,6 @@ with :func:`pydrake.common.yaml.yaml_load_typed`, which rejects unknown keys.
 
 import dataclasses as dc
 import math
-import typing
 from pathlib import Path
 
 from pydrake.common.yaml import yaml_load_typed
@@ -28,21 +27,21 @@ class ObjectConfig:
     # Object frame origin in world [m] (the shape's docstring says which point).
     position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Box edge lengths [m].
-    size: typing.Optional[list[float]] = None
+    size: list[float] | None = None
     # Sphere / cylinder radius [m].
-    radius: typing.Optional[float] = None
+    radius: float | None = None
     # Cylinder / salad bowl height [m].
-    height: typing.Optional[float] = None
+    height: float | None = None
     # Ellipsoid semi-axes [m].
-    radii: typing.Optional[list[float]] = None
+    radii: list[float] | None = None
     # Salad bowl rim diameter [m].
-    diameter: typing.Optional[float] = None
+    diameter: float | None = None
     # Salad bowl wall thickness [m].
-    wall_thickness: typing.Optional[float] = None
+    wall_thickness: float | None = None
     # Box / cylinder stand on a support plane (floor) instead of floating.
-    on_support: typing.Optional[bool] = None
+    on_support: bool | None = None
     # Watertight .obj/.stl file for shape "mesh" (relative to the scenario file).
-    path: typing.Optional[str] = None
+    path: str | None = None
 
     def params(self) -> dict:
         """The non-empty shape parameters, as keyword arguments."""
@@ -65,9 +64,7 @@ class RobotConfig:
         default_factory=lambda: [0.0, -0.45, 0.05]
     )
     # The only prior: the object lies somewhere along this direction (unit-less).
-    approach_direction: list[float] = dc.field(
-        default_factory=lambda: [0.0, 1.0, 0.0]
-    )
+    approach_direction: list[float] = dc.field(default_factory=lambda: [0.0, 1.0, 0.0])
     # PR2 only: torso lift joint position [m].
     torso_height: float = 0.10
     # PR2 only: base_footprint position in world [m] and yaw [rad].
@@ -126,7 +123,7 @@ class StrategyConfig:
     # [s]
     converged_time: float = 1.0
     # Range restriction (31)-(32): no exploration below this height [m]; None = off.
-    z_limit: typing.Optional[float] = None
+    z_limit: float | None = None
     # Penalty weight c of eq. (32) [1/m^2].
     z_penalty: float = 100.0
     # Global strategy: length of the planned path actually followed [m].
@@ -217,7 +214,7 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 
-def load_scenario(name_or_path: typing.Union[str, Path]) -> Scenario:
+def load_scenario(name_or_path: str | Path) -> Scenario:
     """Loads a shipped scenario by name, a YAML file by path, or a YAML string.
 
     Raises ScenarioError with a one-line message for unknown names, unknown
@@ -286,7 +283,10 @@ def validate_scenario(s: Scenario) -> None:
     _finite_vector(s.gp.workspace_lower, 3, "gp.workspace_lower")
     _finite_vector(s.gp.workspace_upper, 3, "gp.workspace_upper")
     _check(
-        all(a < b for a, b in zip(s.gp.workspace_lower, s.gp.workspace_upper)),
+        all(
+            a < b
+            for a, b in zip(s.gp.workspace_lower, s.gp.workspace_upper, strict=True)
+        ),
         "gp.workspace_lower must be below gp.workspace_upper on every axis",
     )
     for what, value in [

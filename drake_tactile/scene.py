@@ -57,17 +57,18 @@ def _object_sdf(mesh_file: str, rgba: str) -> str:
 def _support_sdf(height: float, centre_xy, half_extent: float) -> str:
     thickness = 0.05
     x, y = centre_xy
+    size = f"{2 * half_extent} {2 * half_extent} {thickness}"
     return f"""<?xml version="1.0"?>
 <sdf version="1.9" xmlns:drake="http://drake.mit.edu">
   <model name="support">
     <link name="support">
       <pose>{x} {y} {height - thickness / 2} 0 0 0</pose>
       <visual name="visual">
-        <geometry><box><size>{2 * half_extent} {2 * half_extent} {thickness}</size></box></geometry>
+        <geometry><box><size>{size}</size></box></geometry>
         <material><diffuse>0.55 0.42 0.3 1</diffuse></material>
       </visual>
       <collision name="collision">
-        <geometry><box><size>{2 * half_extent} {2 * half_extent} {thickness}</size></box></geometry>{_CONTACT}
+        <geometry><box><size>{size}</size></box></geometry>{_CONTACT}
       </collision>
     </link>
     <joint name="weld" type="fixed"><parent>world</parent><child>support</child></joint>

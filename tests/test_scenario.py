@@ -68,7 +68,10 @@ def _cli(*args):
     "args, fragment",
     [
         (["explore", "--scenario", "nope", "--no-meshcat"], "unknown scenario"),
-        (["explore", "--scenario", "box_greedy", "--object", "teapot"], "unknown object"),
+        (
+            ["explore", "--scenario", "box_greedy", "--object", "teapot"],
+            "unknown object",
+        ),
         (
             ["explore", "--scenario", "box_greedy", "--object", "missing.obj"],
             "mesh file not found",
@@ -96,7 +99,13 @@ def test_no_model_refers_to_drake_models():
     for folder in ("models", "scenarios", "drake_tactile", "apps"):
         for path in (ROOT / folder).rglob("*"):
             if path.is_file() and path.suffix in {
-                ".sdf", ".urdf", ".xml", ".yaml", ".py", ".obj", ".dmd"
+                ".sdf",
+                ".urdf",
+                ".xml",
+                ".yaml",
+                ".py",
+                ".obj",
+                ".dmd",
             }:
                 if "package://drake_models" in path.read_text(errors="ignore"):
                     offenders.append(str(path.relative_to(ROOT)))

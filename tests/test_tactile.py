@@ -31,4 +31,6 @@ def test_recovers_an_arbitrary_contact_with_friction():
 
 def test_zero_force_returns_centre():
     c = np.array([1.0, 2.0, 3.0])
-    np.testing.assert_array_equal(contact_point_on_sphere(c, 0.02, np.zeros(3), np.zeros(3)), c)
+    np.testing.assert_array_equal(
+        contact_point_on_sphere(c, 0.02, np.zeros(3), np.zeros(3)), c
+    )

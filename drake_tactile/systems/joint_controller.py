@@ -114,16 +114,21 @@ class JointPdLimitForceController(LeafSystem):
         plant, ctx = self._plant, self._plant_context
         plant.SetPositions(ctx, q)
         J = plant.CalcJacobianTranslationalVelocity(
-            ctx, JacobianWrtVariable.kV, self._tip_frame, np.zeros(3),
-            self._world, self._world,
+            ctx,
+            JacobianWrtVariable.kV,
+            self._tip_frame,
+            np.zeros(3),
+            self._world,
+            self._world,
         )
         p = contact_compliance_direction(J, self._surface_normal.Eval(context))
         kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
         s = context.get_discrete_state(self._force_state).get_value()
         force = float(np.linalg.norm(self._contact_force.Eval(context)))
         u_f = limit_force_torque(s[0], J, s[1:], self._limit, force)
-        tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat,
-                        self._kd, u_f)
+        tau = pd_torque(
+            desired[: self._nq], q, desired[self._nq :], v, kp_hat, self._kd, u_f
+        )
         if self._spec.controller_gravity_compensation:
             tau -= plant.CalcGravityGeneralizedForces(ctx)
         output.SetFromVector(self._B.T @ tau)

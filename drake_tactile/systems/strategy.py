@@ -152,7 +152,10 @@ class ExplorationStrategy(LeafSystem):
             return EventStatus.DidNothing()
         gp = self._gp_model.Eval(context)
         mesh = extract_surface(
-            gp, self._workspace, float(self._config.plan_resolution), with_variance=False
+            gp,
+            self._workspace,
+            float(self._config.plan_resolution),
+            with_variance=False,
         )
         if mesh.is_empty:
             return EventStatus.DidNothing()

@@ -59,7 +59,9 @@ class TactileSensor(LeafSystem):
             ]
             welds = [j for j in joints if j.child_body().index() == tip_body.index()]
             if not welds:
-                raise ValueError("wrist_force mode needs a joint whose child is the tip")
+                raise ValueError(
+                    "wrist_force mode needs a joint whose child is the tip"
+                )
             self._wrist_joint = int(welds[0].index())
 
         self._body_poses = self.DeclareAbstractInputPort(
@@ -168,14 +170,10 @@ class TactileSensor(LeafSystem):
         output.SetAtIndex(0, float(magnitude > self._config.force_threshold))
 
     def _calc_point(self, context, output):
-        output.SetFromVector(
-            self._reading.Eval(context)[1]
-        )
+        output.SetFromVector(self._reading.Eval(context)[1])
 
     def _calc_force(self, context, output):
-        output.SetFromVector(
-            self._reading.Eval(context)[2]
-        )
+        output.SetFromVector(self._reading.Eval(context)[2])
 
     def _calc_tip_position(self, context, output):
         output.SetFromVector(self._tip_pose(context).translation())

@@ -102,8 +102,12 @@ class TaskSpaceController(LeafSystem):
             ctx, self._tip_frame, np.zeros(3), self._world
         ).reshape(3)
         J = plant.CalcJacobianTranslationalVelocity(
-            ctx, JacobianWrtVariable.kV, self._tip_frame, np.zeros(3),
-            self._world, self._world,
+            ctx,
+            JacobianWrtVariable.kV,
+            self._tip_frame,
+            np.zeros(3),
+            self._world,
+            self._world,
         )
         return x, J
 

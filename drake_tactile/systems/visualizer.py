@@ -136,7 +136,9 @@ class SurfaceVisualizer(LeafSystem):
             return
         gp = self._gp_model.Eval(context)
         prior = 1.0 / gp.length_scale
-        variance = mesh.variance if mesh.variance is not None else np.zeros(len(mesh.vertices))
+        variance = (
+            mesh.variance if mesh.variance is not None else np.zeros(len(mesh.vertices))
+        )
         path = f"{PREFIX}/surface/{self._surface_count:04d}"
         previous = (
             f"{PREFIX}/surface/{self._surface_count - 1:04d}"
@@ -192,10 +194,12 @@ class SurfaceVisualizer(LeafSystem):
         else:
             g = np.zeros(3)
         projected = g - (g @ n) * n
-        for (name, _), vector in zip(ARROWS, (n, g, projected, d)):
+        for (name, _), vector in zip(ARROWS, (n, g, projected, d), strict=True):
             path = f"{PREFIX}/arrows/{name}"
             visible = bool(np.linalg.norm(vector) > 1e-9)
-            self._meshcat.SetTransform(path, _arrow_pose(x, vector), time_in_recording=t)
+            self._meshcat.SetTransform(
+                path, _arrow_pose(x, vector), time_in_recording=t
+            )
             self._meshcat.SetProperty(path, "visible", visible, time_in_recording=t)
 
 
