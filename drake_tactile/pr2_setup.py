@@ -18,7 +18,7 @@ from drake_tactile.robots import PointingSpec, RobotSpec, make_parser
 # The damping is bounded by the explicit 1 kHz loop: Kd dt / I_eff < 2 on
 # the light wrist links.
 ARM_KP = np.array([150.0, 150.0, 60.0, 60.0, 20.0, 20.0, 6.0])
-ARM_KD = np.array([8.0, 8.0, 3.0, 3.0, 1.0, 0.6, 0.2])
+ARM_KD = np.array([40.0, 40.0, 10.0, 10.0, 1.5, 1.5, 0.5])
 # Posture regulariser of the IK (the paper's y_ref = q0) [-].
 ARM_POSTURE = 1e-3
 # Palm x axis (the ball's approach axis) pointing straight down.

@@ -13,9 +13,9 @@ robot:
   kind: pr2
   torso_height: 0.10
   base_position: [0.0, 0.0, 0.0]
-  # Above the near side of the bowl's outer wall; the prior is "straight down".
-  initial_tip_position: [0.43, -0.19, 0.68]
-  approach_direction: [0.0, 0.0, -1.0]
+  # Beside the near side of the bowl, below the rim; the prior is "ahead" (+x).
+  initial_tip_position: [0.36, -0.19, 0.585]
+  approach_direction: [1.0, 0.0, 0.0]
 sensor:
   # The PR2 inferred contact from its wrist force exceeding 1 N.
   mode: wrist_force

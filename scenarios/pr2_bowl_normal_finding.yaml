@@ -11,8 +11,8 @@ object:
 robot:
   kind: pr2
   torso_height: 0.10
-  initial_tip_position: [0.43, -0.19, 0.68]
-  approach_direction: [0.0, 0.0, -1.0]
+  initial_tip_position: [0.36, -0.19, 0.585]
+  approach_direction: [1.0, 0.0, 0.0]
 sensor:
   mode: wrist_force
   force_threshold: 1.0

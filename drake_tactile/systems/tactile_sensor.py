@@ -51,18 +51,22 @@ class TactileSensor(LeafSystem):
         self._tip_weight = tip_body.default_mass() * np.array([0.0, 0.0, -9.81])
         inspector_ids = plant.GetCollisionGeometriesForBody(tip_body)
         self._tip_geometries = {int(g.get_value()) for g in inspector_ids}
-        self._wrist_joint = None
+        self._wrist = None
         if config.mode == "wrist_force":
-            joints = [
+            # The reaction-force port is indexed by joint ordinal (the position
+            # in GetJointIndices()), which differs from JointIndex once joints
+            # were removed (the PR2 replaces joints by welds).
+            ordinals = {int(j): k for k, j in enumerate(plant.GetJointIndices())}
+            welds = [
                 plant.get_joint(j)
-                for j in plant.GetJointIndices(tip_body.model_instance())
+                for j in plant.GetJointIndices()
+                if plant.get_joint(j).child_body().index() == tip_body.index()
             ]
-            welds = [j for j in joints if j.child_body().index() == tip_body.index()]
             if not welds:
-                raise ValueError(
-                    "wrist_force mode needs a joint whose child is the tip"
-                )
-            self._wrist_joint = int(welds[0].index())
+                raise ValueError("wrist_force mode needs a joint whose child is the tip")
+            joint = welds[0]
+            X_BJc = joint.frame_on_child().GetFixedPoseInBodyFrame()
+            self._wrist = (ordinals[int(joint.index())], X_BJc.rotation().matrix())
 
         self._body_poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()])
@@ -156,9 +160,9 @@ class TactileSensor(LeafSystem):
         return total, point
 
     def _read_wrist(self, context, centre):
-        X_WT = self._tip_pose(context)
-        F_weld = self._reaction_forces.Eval(context)[self._wrist_joint]
-        R = X_WT.rotation().matrix()
+        ordinal, R_BJc = self._wrist
+        F_weld = self._reaction_forces.Eval(context)[ordinal]
+        R = self._tip_pose(context).rotation().matrix() @ R_BJc
         # The weld's force on the tip balances contact and the tip's weight.
         force = -(R @ F_weld.translational()) - self._tip_weight
         torque = -(R @ F_weld.rotational())
