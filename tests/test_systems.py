@@ -1,0 +1,976 @@
+"""Unit tests of each LeafSystem on its own (real plants, real Simulators).
+
+Every system is built for real, given a context, its inputs fixed with
+``FixValue`` and advanced in a ``Simulator``; the outputs are checked against
+closed forms, hand computations or finite differences.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Meshcat
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+
+from drake_tactile.acquisition import VarianceAcquisition
+from drake_tactile.control.limit_force import LimitForceConfig
+from drake_tactile.gpis import GPImplicitSurface
+from drake_tactile.objects import make_object
+from drake_tactile.robots import add_cylinder_robot, cylinder_robot_spec
+from drake_tactile.scenario import (
+    ControllerConfig,
+    GpConfig,
+    Scenario,
+    SensorConfig,
+    StrategyConfig,
+)
+from drake_tactile.scene import add_scene
+from drake_tactile.strategies import (
+    GlobalStrategy,
+    direction_along_path,
+    greedy_direction,
+)
+from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
+from drake_tactile.systems.joint_controller import JointPdLimitForceController
+from drake_tactile.systems.monitor import ExplorationMonitor
+from drake_tactile.systems.strategy import ExplorationStrategy
+from drake_tactile.systems.tactile_sensor import TactileSensor
+from drake_tactile.systems.task_space import TaskSpaceController
+from drake_tactile.systems.visualizer import PREFIX, SurfaceVisualizer
+
+G = 9.81
+TIP_RADIUS = 0.02
+# The paper's box (section VII-A), centred at the origin: faces at
+# x, y = +-0.25 and z = +-0.125.
+BOX_SIZE = (0.5, 0.5, 0.25)
+# Masses of the cylinder robot (models/cylinder_robot): three 0.1 kg
+# prismatic links, two 0.1 kg rotation links, the 0.5 kg tool, the 0.05 kg tip.
+TIP_MASS = 0.05
+MASS_BELOW_Z_JOINT = 0.1 + 0.1 + 0.1 + 0.5 + 0.05
+
+
+# ---------------------------------------------------------------------------
+# Helpers
+
+
+def fibonacci_sphere(n: int, radius: float, hemisphere: bool = False):
+    """(n, 3) nearly uniform points on a sphere (upper half when hemisphere)."""
+    k = np.arange(n) + 0.5
+    z = 1.0 - k / n if hemisphere else 1.0 - 2.0 * k / n
+    r = np.sqrt(1.0 - z**2)
+    phi = np.pi * (1.0 + math.sqrt(5.0)) * k
+    return radius * np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def hemisphere_gp(n: int = 40, radius: float = 0.1) -> GPImplicitSurface:
+    """A GP that has only seen the upper half of a sphere at the origin."""
+    gp = GPImplicitSurface(length_scale=0.2, noise_std=0.3, prior_mean=1.0)
+    gp.add(fibonacci_sphere(n, radius, hemisphere=True), np.zeros(n))
+    return gp
+
+
+def fd_gradient(f, x, h=1e-6):
+    """Central finite-difference gradient (3,) of a scalar f at x (3,)."""
+    g = np.zeros(3)
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = h
+        g[i] = (f(x + e) - f(x - e)) / (2.0 * h)
+    return g
+
+
+def cylinder_scenario(tip=(0.05, -0.3, 0.03)) -> Scenario:
+    scenario = Scenario()
+    scenario.robot.initial_tip_position = list(tip)
+    return scenario
+
+
+def cylinder_plant(tip=(0.05, -0.3, 0.03)):
+    """A finalized discrete plant with only the cylinder robot, and its spec."""
+    plant = MultibodyPlant(time_step=1e-3)
+    scenario = cylinder_scenario(tip)
+    handles = add_cylinder_robot(plant, scenario)
+    plant.Finalize()
+    spec = cylinder_robot_spec(plant, scenario, handles)
+    plant.SetDefaultPositions(spec.q_nominal)
+    return plant, spec, scenario
+
+
+def tool_axis_in_world(plant, spec, q) -> np.ndarray:
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    R = spec.pointing.frame.CalcPoseInWorld(ctx).rotation().matrix()
+    return R @ spec.pointing.tool_axis
+
+
+class _HoldController(LeafSystem):
+    """Test rig: constant joint forces on the translations plus a stiff PD on
+    the rotations (so friction cannot roll the tip), optional gravity
+    compensation, and damping on the translations so the rig settles."""
+
+    def __init__(self, plant, q_hold, push, compensate_gravity=True):
+        super().__init__()
+        self._plant = plant
+        self._ctx = plant.CreateDefaultContext()
+        self._q_hold = np.asarray(q_hold, float)
+        self._push = np.asarray(push, float)
+        self._gravity = compensate_gravity
+        self._B = plant.MakeActuationMatrix()
+        n = plant.num_positions() + plant.num_velocities()
+        self._state = self.DeclareVectorInputPort("state", n)
+        self.DeclareVectorOutputPort("actuation", self._B.shape[1], self._calc)
+
+    def _calc(self, context, output):
+        s = self._state.Eval(context)
+        nq = self._plant.num_positions()
+        q, v = s[:nq], s[nq:]
+        tau = np.zeros(nq)
+        if self._gravity:
+            self._plant.SetPositions(self._ctx, q)
+            tau -= self._plant.CalcGravityGeneralizedForces(self._ctx)
+        tau[:3] += self._push - 20.0 * v[:3]
+        tau[3:] += 20.0 * (self._q_hold[3:] - q[3:]) - 1.0 * v[3:]
+        output.SetFromVector(self._B.T @ tau)
+
+
+def sensor_rig(tmp_path, tip, push, compensate_gravity=True):
+    """Plant with the box and the cylinder robot, one TactileSensor per mode."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
+    add_scene(plant, make_object("box", size=BOX_SIZE), tmp_path)
+    scenario = cylinder_scenario(tip)
+    handles = add_cylinder_robot(plant, scenario)
+    plant.Finalize()
+    spec = cylinder_robot_spec(plant, scenario, handles)
+    plant.SetDefaultPositions(spec.q_nominal)
+    sensors = {}
+    for mode in ("contact_point", "wrist_force"):
+        sensor = builder.AddNamedSystem(
+            mode,
+            TactileSensor(
+                plant=plant,
+                tip_body=spec.tip_body,
+                tip_radius=spec.tip_radius,
+                config=SensorConfig(mode=mode, force_threshold=1.0),
+            ),
+        )
+        builder.Connect(
+            plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses")
+        )
+        builder.Connect(
+            plant.get_contact_results_output_port(),
+            sensor.GetInputPort("contact_results"),
+        )
+        builder.Connect(
+            plant.get_reaction_forces_output_port(),
+            sensor.GetInputPort("reaction_forces"),
+        )
+        sensors[mode] = sensor
+    hold = builder.AddSystem(
+        _HoldController(plant, spec.q_nominal, push, compensate_gravity)
+    )
+    builder.Connect(plant.get_state_output_port(), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    return diagram, simulator, plant, sensors
+
+
+def read_sensor(sensor, root_context) -> dict:
+    ctx = sensor.GetMyContextFromRoot(root_context)
+    return {
+        name: np.array(sensor.GetOutputPort(name).Eval(ctx))
+        for name in ("in_contact", "contact_point", "contact_force", "tip_position")
+    }
+
+
+# ---------------------------------------------------------------------------
+# TactileSensor
+
+
+def test_sensor_sees_nothing_in_free_space(tmp_path):
+    diagram, simulator, plant, sensors = sensor_rig(
+        tmp_path, tip=(0.05, -0.40, 0.03), push=np.zeros(3)
+    )
+    simulator.AdvanceTo(0.2)
+    context = simulator.get_context()
+    q = plant.GetPositions(plant.GetMyContextFromRoot(context))
+    for mode, sensor in sensors.items():
+        r = read_sensor(sensor, context)
+        assert r["in_contact"][0] == 0.0, mode
+        np.testing.assert_allclose(r["tip_position"], q[:3], atol=1e-12)
+        # Gravity compensated and at rest: the wrist reading, with the tip's
+        # weight calibrated out, is zero too.
+        np.testing.assert_allclose(r["contact_force"], 0.0, atol=1e-6, err_msg=mode)
+    point = read_sensor(sensors["contact_point"], context)["contact_point"]
+    np.testing.assert_allclose(point, q[:3], atol=1e-12)
+
+
+def test_sensor_pushed_against_the_side_face(tmp_path):
+    # Gravity compensated; 2.5 N pushes the tip into the -y face (at y = -0.25)
+    # and 0.3 N sideways along +x, inside the friction cone (mu = 0.3). In
+    # static equilibrium the object pushes back with exactly minus that.
+    push = np.array([0.3, 2.5, 0.0])
+    diagram, simulator, plant, sensors = sensor_rig(
+        tmp_path, tip=(0.05, -0.268, 0.03), push=push
+    )
+    simulator.AdvanceTo(1.0)
+    context = simulator.get_context()
+    v = plant.GetVelocities(plant.GetMyContextFromRoot(context))
+    assert np.abs(v).max() < 1e-3  # settled (SAP friction creeps a little)
+    cp = read_sensor(sensors["contact_point"], context)
+    wf = read_sensor(sensors["wrist_force"], context)
+    centre = cp["tip_position"]
+    assert -0.27 < centre[1] < -0.265  # a few mm of penetration
+
+    for r in (cp, wf):
+        assert r["in_contact"][0] == 1.0
+        # Outward from the object (-y), equal and opposite to the push.
+        np.testing.assert_allclose(r["contact_force"], -push, atol=0.02)
+
+    # The contact-results point lies on the rigid face, opposite the centre.
+    np.testing.assert_allclose(cp["contact_point"][1], -0.25, atol=1e-6)
+    np.testing.assert_allclose(cp["contact_point"][[0, 2]], centre[[0, 2]], atol=1e-3)
+    # The wrist reading puts the point on the tip sphere, on the line of action
+    # of the force: within the penetration depth of the face point.
+    np.testing.assert_allclose(
+        np.linalg.norm(wf["contact_point"] - centre), TIP_RADIUS, atol=1e-9
+    )
+    np.testing.assert_allclose(wf["contact_point"], cp["contact_point"], atol=3e-3)
+    # With friction the force is not central: the frictionless answer
+    # c - r f/|f| would be r tan(friction angle) ~ 2.4 mm off in x; the
+    # wrist reading's torque puts the point back under the centre.
+    f = wf["contact_force"]
+    frictionless = centre - TIP_RADIUS * f / np.linalg.norm(f)
+    assert abs(frictionless[0] - centre[0]) > 2e-3
+    assert abs(wf["contact_point"][0] - cp["contact_point"][0]) < 1e-3
+
+
+def test_sensor_tip_resting_on_the_top_face(tmp_path):
+    # No gravity compensation: the tip rests on the top face (z = 0.125) and
+    # carries everything outboard of the z joint, 0.85 kg. The wrist reading
+    # must include the contact force on the tip only, i.e. the same 8.34 N once
+    # the tip's own weight is calibrated out.
+    diagram, simulator, plant, sensors = sensor_rig(
+        tmp_path,
+        tip=(0.05, -0.1, 0.125 + TIP_RADIUS - 0.001),
+        push=np.zeros(3),
+        compensate_gravity=False,
+    )
+    simulator.AdvanceTo(1.0)
+    context = simulator.get_context()
+    expected = np.array([0.0, 0.0, MASS_BELOW_Z_JOINT * G])
+    cp = read_sensor(sensors["contact_point"], context)
+    wf = read_sensor(sensors["wrist_force"], context)
+    centre = cp["tip_position"]
+    for r in (cp, wf):
+        assert r["in_contact"][0] == 1.0
+        np.testing.assert_allclose(r["contact_force"], expected, atol=0.02)
+    np.testing.assert_allclose(cp["contact_point"][2], 0.125, atol=1e-6)
+    np.testing.assert_allclose(cp["contact_point"][:2], centre[:2], atol=1e-4)
+    np.testing.assert_allclose(
+        wf["contact_point"], centre - [0, 0, TIP_RADIUS], atol=1e-4
+    )
+    np.testing.assert_allclose(wf["contact_point"], cp["contact_point"], atol=5e-3)
+
+
+@pytest.mark.parametrize("push, expected", [(0.9, 0.0), (1.1, 1.0)])
+def test_sensor_contact_flag_is_the_1N_threshold(tmp_path, push, expected):
+    # Statics again: the force read equals the push, just below or above the
+    # paper's 1 N threshold; both modes flag it alike.
+    diagram, simulator, plant, sensors = sensor_rig(
+        tmp_path, tip=(0.05, -0.2695, 0.03), push=np.array([0.0, push, 0.0])
+    )
+    simulator.AdvanceTo(1.0)
+    for mode, sensor in sensors.items():
+        r = read_sensor(sensor, simulator.get_context())
+        np.testing.assert_allclose(r["contact_force"], [0.0, -push, 0.0], atol=0.01)
+        assert r["in_contact"][0] == expected, mode
+
+
+# ---------------------------------------------------------------------------
+# GpSurfaceEstimator
+
+_SMALL_WORKSPACE = dict(
+    workspace_lower=[-0.2, -0.2, -0.2],
+    workspace_upper=[0.2, 0.2, 0.2],
+    surface_resolution=0.02,
+)
+
+
+def estimator_sim(config: GpConfig):
+    estimator = GpSurfaceEstimator(config=config)
+    simulator = Simulator(estimator)
+    context = simulator.get_mutable_context()
+    return estimator, simulator, context
+
+
+def fix_reading(estimator, context, in_contact, point, tip):
+    estimator.GetInputPort("in_contact").FixValue(context, [float(in_contact)])
+    estimator.GetInputPort("contact_point").FixValue(context, np.asarray(point))
+    estimator.GetInputPort("tip_position").FixValue(context, np.asarray(tip))
+
+
+def gp_mean_by_hand(points, values, length, sigma, m, Q):
+    """Eq. (2) with the kernel (7), straight from the paper."""
+    K = (np.sum((points[:, None] - points[None]) ** 2, axis=2) + length**2) ** -0.5
+    b = np.linalg.solve(K + sigma**2 * np.eye(len(points)), values - m)
+    kappa = (np.sum((Q[:, None] - points[None]) ** 2, axis=2) + length**2) ** -0.5
+    return m + kappa @ b
+
+
+def test_estimator_adds_one_point_per_tick():
+    estimator, simulator, context = estimator_sim(GpConfig(**_SMALL_WORKSPACE))
+    fix_reading(estimator, context, 1, [0.1, 0.0, 0.0], [0.12, 0.0, 0.0])
+    assert estimator.GetOutputPort("num_points").Eval(context)[0] == 0
+    assert estimator.GetOutputPort("has_surface").Eval(context)[0] == 0
+    simulator.AdvanceTo(1.0 + 1e-6)  # ticks at 0, 0.2, ..., 1.0
+    assert estimator.GetOutputPort("num_points").Eval(context)[0] == 6
+    gp = estimator.GetOutputPort("gp_model").Eval(context)
+    assert gp.num_points == 6
+    simulator.AdvanceTo(1.2 - 1e-6)
+    assert estimator.GetOutputPort("num_points").Eval(context)[0] == 6
+    simulator.AdvanceTo(1.2 + 1e-6)
+    assert estimator.GetOutputPort("num_points").Eval(context)[0] == 7
+
+
+def test_estimator_labels_points_by_the_contact_flag():
+    config = GpConfig(length_scale=0.15, noise_std=0.25, prior_mean=1.0)
+    estimator, simulator, context = estimator_sim(config)
+    rng = np.random.default_rng(7)
+    flags = [0, 0, 1, 0, 1, 1, 0]
+    expected_points, expected_values = [], []
+    for k, flag in enumerate(flags):
+        point, tip = rng.normal(scale=0.1, size=3), rng.normal(scale=0.1, size=3)
+        fix_reading(estimator, context, flag, point, tip)
+        expected_points.append(point if flag else tip)
+        expected_values.append(0.0 if flag else 1.0)
+        # has_surface turns on with the first on-surface point, not before.
+        assert estimator.GetOutputPort("has_surface").Eval(context)[0] == float(
+            any(flags[:k])
+        )
+        simulator.AdvanceTo(0.2 * k + 0.1)
+    gp = estimator.GetOutputPort("gp_model").Eval(context)
+    P, Y = np.array(expected_points), np.array(expected_values)
+    np.testing.assert_array_equal(gp.points, P)
+    np.testing.assert_array_equal(gp.values, Y)
+    assert estimator.GetOutputPort("num_points").Eval(context)[0] == len(flags)
+    assert estimator.GetOutputPort("has_surface").Eval(context)[0] == 1.0
+    # The model is the GP of the paper with the configured hyperparameters.
+    Q = rng.normal(scale=0.15, size=(20, 3))
+    np.testing.assert_allclose(
+        gp.mean(Q), gp_mean_by_hand(P, Y, 0.15, 0.25, 1.0, Q), rtol=1e-10
+    )
+
+
+def test_estimator_extracts_the_surface_every_surface_period():
+    config = GpConfig(surface_period=0.4, **_SMALL_WORKSPACE)
+    estimator, simulator, context = estimator_sim(config)
+    points = fibonacci_sphere(12, 0.1)
+
+    def version():
+        return estimator.GetOutputPort("surface_version").Eval(context)[0]
+
+    # Free space only: the extraction event does nothing.
+    fix_reading(estimator, context, 0, np.zeros(3), [0.0, 0.0, 0.3])
+    simulator.AdvanceTo(0.5)
+    assert version() == 0
+    assert math.isnan(estimator.GetOutputPort("uncertainty").Eval(context)[0])
+    assert estimator.GetOutputPort("surface_mesh").Eval(context).is_empty
+
+    models = {}
+    for k in range(3, 3 + len(points)):  # ticks at 0.6, 0.8, ...
+        fix_reading(estimator, context, 1, points[k - 3], np.zeros(3))
+        simulator.AdvanceTo(0.2 * k + 0.1)
+        models[k] = estimator.GetOutputPort("gp_model").Eval(context)
+    # Extractions at 0.8, 1.2, ..., 2.8 after the first contact point (0.6).
+    assert version() == 6
+    mesh = estimator.GetOutputPort("surface_mesh").Eval(context)
+    assert not mesh.is_empty
+    u = estimator.GetOutputPort("uncertainty").Eval(context)[0]
+    # The last extraction (t = 2.8) used the model as of the start of that
+    # tick: all points up to the t = 2.6 tick (simultaneous unrestricted
+    # updates read the pre-update state).
+    gp = models[13]
+    expected = extract_surface(gp, np.array([[-0.2] * 3, [0.2] * 3]), 0.02)
+    np.testing.assert_allclose(mesh.vertices, expected.vertices, atol=1e-12)
+    np.testing.assert_allclose(u, uncertainty_measure(expected), rtol=1e-12)
+    # A sphere of radius 0.1 seen from 12 points: the surface is near it.
+    radii = np.linalg.norm(mesh.vertices, axis=1)
+    assert np.all(np.abs(radii - 0.1) < 0.05)
+    assert 0.0 < u < 1.0 / config.length_scale
+
+
+def test_estimator_model_output_is_a_snapshot():
+    estimator, simulator, context = estimator_sim(GpConfig(**_SMALL_WORKSPACE))
+    points = fibonacci_sphere(10, 0.1)
+    fix_reading(estimator, context, 1, points[0], np.zeros(3))
+    simulator.AdvanceTo(0.5)  # ticks at 0, 0.2, 0.4
+    early = estimator.GetOutputPort("gp_model").Eval(context)
+    assert early.num_points == 3
+    early_points = np.array(early.points)
+    Q = fibonacci_sphere(15, 0.15)
+    early_mean = early.mean(Q)
+    for k in range(3, 10):
+        fix_reading(estimator, context, 1, points[k], np.zeros(3))
+        simulator.AdvanceTo(0.2 * k + 0.1)
+    late = estimator.GetOutputPort("gp_model").Eval(context)
+    assert late.num_points == 10
+    # The earlier snapshot is untouched by the later appends (copy-on-write).
+    assert early.num_points == 3
+    np.testing.assert_array_equal(early.points, early_points)
+    np.testing.assert_array_equal(early.mean(Q), early_mean)
+    assert not np.allclose(late.mean(Q), early_mean)
+
+
+@pytest.mark.parametrize("in_contact", [0, 1])
+def test_estimator_rejects_a_nan_observation(in_contact):
+    estimator, simulator, context = estimator_sim(GpConfig())
+    bad = [np.nan, 0.0, 0.0]
+    if in_contact:
+        fix_reading(estimator, context, 1, bad, np.zeros(3))
+    else:
+        fix_reading(estimator, context, 0, np.zeros(3), bad)
+    with pytest.raises(ValueError, match="non-finite"):
+        simulator.AdvanceTo(0.1)
+
+
+# ---------------------------------------------------------------------------
+# ExplorationStrategy
+
+_SPHERE_WORKSPACE = np.array([[-0.2, -0.2, -0.2], [0.2, 0.2, 0.2]])
+# A contact point on the equator of the half-seen sphere, slightly off-axis.
+_EQUATOR = np.array([0.1 * math.cos(0.3), 0.1 * math.sin(0.3), 0.0])
+
+
+def strategy_sim(config: StrategyConfig, gp, x, has_surface=1.0, in_contact=1.0):
+    strategy = ExplorationStrategy(
+        config=config, update_period=0.2, workspace=_SPHERE_WORKSPACE
+    )
+    simulator = Simulator(strategy)
+    context = simulator.get_mutable_context()
+    strategy.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
+    strategy.GetInputPort("has_surface").FixValue(context, [has_surface])
+    strategy.GetInputPort("in_contact").FixValue(context, [in_contact])
+    strategy.GetInputPort("contact_point").FixValue(context, x)
+    return strategy, simulator, context
+
+
+def test_greedy_direction_is_eq_28():
+    gp = hemisphere_gp()
+    alpha = 0.04
+    strategy, simulator, context = strategy_sim(
+        StrategyConfig(kind="greedy", alpha=alpha), gp, _EQUATOR
+    )
+    np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
+    simulator.AdvanceTo(0.1)  # the t = 0 tick
+    d = np.array(strategy.GetOutputPort("direction").Eval(context))
+
+    # Eq. (28) by hand, with finite-difference gradients of eqs. (2) and (3).
+    x = _EQUATOR
+    g_mean = fd_gradient(lambda p: gp.mean(p)[0], x)
+    n = g_mean / np.linalg.norm(g_mean)
+    g_var = fd_gradient(lambda p: gp.variance(p)[0], x)
+    P = np.eye(3) - np.outer(n, n)
+    expected = alpha * P @ g_var / np.linalg.norm(P @ g_var)
+    np.testing.assert_allclose(d, expected, atol=1e-7)
+    np.testing.assert_allclose(np.linalg.norm(d), alpha, rtol=1e-12)
+    assert abs(d @ n) < 1e-9
+    # ... and exactly the library's step.
+    np.testing.assert_allclose(
+        d,
+        greedy_direction(
+            gp.normal(x)[0], VarianceAcquisition().gradient(gp, x)[0], alpha
+        ),
+        atol=1e-15,
+    )
+    # Toward the unseen lower half, where the variance is high.
+    assert d[2] < -0.9 * alpha
+    np.testing.assert_allclose(
+        strategy.GetOutputPort("acquisition_value").Eval(context)[0],
+        gp.variance(x)[0],
+        rtol=1e-12,
+    )
+    # With the model unchanged, the next tick keeps the direction.
+    simulator.AdvanceTo(0.3)
+    np.testing.assert_allclose(
+        strategy.GetOutputPort("direction").Eval(context), d, atol=1e-15
+    )
+
+
+def test_strategy_waits_for_a_surface():
+    strategy, simulator, context = strategy_sim(
+        StrategyConfig(kind="greedy"), hemisphere_gp(), _EQUATOR, has_surface=0.0
+    )
+    simulator.AdvanceTo(0.5)
+    np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
+    strategy.GetInputPort("has_surface").FixValue(context, [1.0])
+    simulator.AdvanceTo(0.7)
+    d = strategy.GetOutputPort("direction").Eval(context)
+    np.testing.assert_allclose(np.linalg.norm(d), 0.04, rtol=1e-12)
+
+
+def normal_finding_config(goals, **kw) -> StrategyConfig:
+    return StrategyConfig(
+        kind="greedy",
+        acquisition="normal_finding",
+        desired_normals=[list(map(float, g)) for g in goals],
+        converged_value=0.95,
+        converged_time=1.0,
+        **kw,
+    )
+
+
+def test_normal_finding_switches_goal_after_converged_time():
+    gp = hemisphere_gp()
+    n = gp.normal(_EQUATOR)[0]
+    strategy, simulator, context = strategy_sim(
+        normal_finding_config([n, -n]), gp, _EQUATOR
+    )
+
+    def goal():
+        return strategy.GetOutputPort("goal_index").Eval(context)[0]
+
+    def value():
+        return strategy.GetOutputPort("acquisition_value").Eval(context)[0]
+
+    # a = <n_d, n_F> / |n_d| = 1 at the contact point (30): above 0.95 from
+    # the t = 0 tick on, so 1 s has been accumulated at the fifth tick (0.8).
+    simulator.AdvanceTo(0.1)
+    assert goal() == 0
+    np.testing.assert_allclose(value(), 1.0, atol=1e-12)
+    simulator.AdvanceTo(0.8 - 1e-6)
+    assert goal() == 0
+    simulator.AdvanceTo(0.8 + 1e-6)
+    assert goal() == 1
+    # The second goal is the opposite normal: a = -1 there, never converges.
+    simulator.AdvanceTo(1.1)
+    np.testing.assert_allclose(value(), -1.0, atol=1e-12)
+    simulator.AdvanceTo(3.0)
+    assert goal() == 1
+    assert np.linalg.norm(strategy.GetOutputPort("direction").Eval(context)) > 0
+
+
+def test_normal_finding_needs_contact_and_holds_still_when_done():
+    gp = hemisphere_gp()
+    n = gp.normal(_EQUATOR)[0]
+    # Out of contact the timer never runs.
+    strategy, simulator, context = strategy_sim(
+        normal_finding_config([n]), gp, _EQUATOR, in_contact=0.0
+    )
+    simulator.AdvanceTo(2.0)
+    assert strategy.GetOutputPort("goal_index").Eval(context)[0] == 0
+    # In contact: found after 1 s; with every goal found, d = 0.
+    strategy.GetInputPort("in_contact").FixValue(context, [1.0])
+    simulator.AdvanceTo(2.0 + 0.8 - 1e-6)
+    assert strategy.GetOutputPort("goal_index").Eval(context)[0] == 0
+    simulator.AdvanceTo(2.0 + 0.8 + 1e-6)
+    assert strategy.GetOutputPort("goal_index").Eval(context)[0] == 1
+    np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
+
+
+def test_normal_finding_keeps_holding_still_after_the_last_goal():
+    """BUG (strategy.py, ExplorationStrategy._update): once every goal is found
+    the greedy direction is zeroed only on the tick of the switch; the next
+    tick recomputes greedy_direction for the last goal (the `kind == "greedy"`
+    branch runs whatever the goal index), so the robot slides on.
+    """
+    gp = hemisphere_gp()
+    n = gp.normal(_EQUATOR)[0]
+    strategy, simulator, context = strategy_sim(
+        normal_finding_config([n]), gp, _EQUATOR
+    )
+    simulator.AdvanceTo(0.8 + 1e-6)
+    assert strategy.GetOutputPort("goal_index").Eval(context)[0] == 1
+    np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
+    simulator.AdvanceTo(2.0)  # five more ticks with every goal found
+    assert strategy.GetOutputPort("goal_index").Eval(context)[0] == 1
+    np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
+
+
+def test_global_strategy_follows_its_plan():
+    gp = hemisphere_gp()
+    alpha = 0.04
+    config = StrategyConfig(
+        kind="global", alpha=alpha, horizon=0.1, replan_period=1.0, plan_resolution=0.03
+    )
+    strategy, simulator, context = strategy_sim(config, gp, _EQUATOR)
+    np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
+    simulator.AdvanceTo(0.1)  # the first replan, at t = 0
+    d = np.array(strategy.GetOutputPort("direction").Eval(context))
+    np.testing.assert_allclose(np.linalg.norm(d), alpha, rtol=1e-12)
+    # The same plan (29), computed with the pure library.
+    planner = GlobalStrategy(VarianceAcquisition(), horizon=0.1)
+    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.03, with_variance=False)
+    path = planner.receding_horizon(planner.plan(gp, mesh, _EQUATOR), 0.1)
+    expected = direction_along_path(path, _EQUATOR, alpha)
+    np.testing.assert_allclose(
+        d, alpha * expected / np.linalg.norm(expected), atol=1e-12
+    )
+    # The plan heads for the most uncertain region: the unseen lower half.
+    assert d[2] < 0
+
+
+# ---------------------------------------------------------------------------
+# TaskSpaceController
+
+_TIP = np.array([0.1 * math.cos(0.3) + 0.02, 0.1 * math.sin(0.3), 0.01])
+
+
+def task_space_sim(has_surface, direction, force, q_rot=(0.1, -0.2, 0.3)):
+    plant, spec, _ = cylinder_plant(tip=_TIP)
+    config = ControllerConfig()
+    controller = TaskSpaceController(
+        plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
+    )
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal.copy()
+    q[3:] = q_rot
+    v = np.array([0.01, -0.02, 0.005, 0.1, 0.0, -0.1])
+    controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q, v]))
+    gp = hemisphere_gp()
+    controller.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
+    controller.GetInputPort("has_surface").FixValue(context, [float(has_surface)])
+    controller.GetInputPort("direction").FixValue(context, np.asarray(direction))
+    controller.GetInputPort("contact_force").FixValue(context, np.asarray(force))
+    simulator.AdvanceTo(0.005)  # the t = 0 update only
+    desired = np.array(controller.GetOutputPort("desired_state").Eval(context))
+    normal = np.array(controller.GetOutputPort("surface_normal").Eval(context))
+    return plant, spec, config, gp, q, desired[:6], desired[6:], normal
+
+
+def tip_jacobian(plant, spec, q):
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    W = plant.world_frame()
+    x = plant.CalcPointsPositions(ctx, spec.tip_body.body_frame(), np.zeros(3), W)
+    J = plant.CalcJacobianTranslationalVelocity(
+        ctx, JacobianWrtVariable.kV, spec.tip_body.body_frame(), np.zeros(3), W, W
+    )
+    return x.reshape(3), J
+
+
+@pytest.mark.parametrize("force_magnitude, gate", [(0.75, 0.5), (3.0, 1.0)])
+def test_task_space_ik_satisfies_the_tasks(force_magnitude, gate):
+    d = np.array([0.01, -0.02, -0.035])
+    force = force_magnitude * np.array([0.6, 0.0, 0.8])
+    plant, spec, config, gp, q, q_star, qdot_star, n_used = task_space_sim(
+        1.0, d, force
+    )
+    x, J = tip_jacobian(plant, spec, q)
+    np.testing.assert_allclose(x, _TIP, atol=1e-12)
+    n = gp.normal(x)[0]
+    np.testing.assert_allclose(n_used, n, atol=1e-15)
+    P = np.eye(3) - np.outer(n, n)
+    w_t = config.posture_weight  # translation posture weight, 1e-4
+
+    # Velocity system (19): the contact task's push along -n, weighed against
+    # the translation posture damping; no tangential velocity.
+    tip_velocity = J @ qdot_star
+    w_c = config.push_weight
+    np.testing.assert_allclose(
+        n @ tip_velocity, -config.push_speed * w_c / (w_c + w_t), rtol=1e-10
+    )
+    np.testing.assert_allclose(P @ tip_velocity, 0.0, atol=1e-12)
+
+    # Position system (18): the translation joints step by the projected,
+    # force-gated reference step of eq. (16), k / (k + w) of it.
+    k = config.tangent_stiffness
+    step = q_star[:3] - q[:3]
+    np.testing.assert_allclose(step, k / (k + w_t) * gate * P @ d, atol=1e-12)
+    assert abs(step @ n) < 1e-12
+    # The pointing task turns the tool axis toward n.
+    a0 = tool_axis_in_world(plant, spec, q)
+    a1 = tool_axis_in_world(plant, spec, q_star)
+    assert a1 @ n > a0 @ n
+
+
+def test_task_space_approaches_before_the_first_surface():
+    d = np.array([0.01, -0.02, -0.035])  # ignored until has_surface
+    plant, spec, config, gp, q, q_star, qdot_star, n_used = task_space_sim(
+        0.0, d, np.zeros(3)
+    )
+    approach = np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(n_used, -approach)
+    _, J = tip_jacobian(plant, spec, q)
+    w = config.push_weight
+    np.testing.assert_allclose(
+        J @ qdot_star,
+        approach * config.push_speed * w / (w + config.posture_weight),
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(q_star[:3], q[:3], atol=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# JointPdLimitForceController
+
+
+def joint_controller(plant, spec, config=None):
+    return JointPdLimitForceController(
+        plant=plant, spec=spec, config=config or ControllerConfig(), time_step=1e-3
+    )
+
+
+def test_joint_pd_torque_is_eqs_20_to_22():
+    plant, spec, _ = cylinder_plant()
+    config = ControllerConfig(compliance=0.8)
+    controller = joint_controller(plant, spec, config)
+    context = controller.CreateDefaultContext()
+    rng = np.random.default_rng(11)
+    q = spec.q_nominal + np.r_[rng.normal(scale=0.02, size=3), 0.1, -0.2, 0.3]
+    v = rng.normal(scale=0.05, size=6)
+    q_star = q + rng.normal(scale=0.01, size=6)
+    qdot_star = rng.normal(scale=0.05, size=6)
+    n = np.array([0.3, -0.8, 0.5])
+    n /= np.linalg.norm(n)
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, v])
+    controller.GetInputPort("desired_state").FixValue(context, np.r_[q_star, qdot_star])
+    controller.GetInputPort("surface_normal").FixValue(context, n)
+    controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    u = np.array(controller.GetOutputPort("actuation").Eval(context))
+
+    # By hand: the tip sits at the rotation centre, so J_pos = [I 0] and
+    # p = J^T n = (n, 0) (23); P = I - gamma p p^T / p^T p (22);
+    # Kp_hat = P Kp P (21); only the stiffness is projected (20).
+    kp = np.r_[[config.kp_translation] * 3, [config.kp_rotation] * 3]
+    kd = np.r_[[config.kd_translation] * 3, [config.kd_rotation] * 3]
+    p = np.r_[n, 0.0, 0.0, 0.0]
+    P = np.eye(6) - config.compliance * np.outer(p, p) / (p @ p)
+    kp_hat = P @ np.diag(kp) @ P
+    tau = kp_hat @ (q_star - q) + kd * (qdot_star - v)
+    # Gravity compensation: everything outboard of the z joint, 0.85 kg.
+    tau[2] += MASS_BELOW_Z_JOINT * G
+    # The actuators are in joint order (x, y, z, roll, pitch, yaw).
+    np.testing.assert_allclose(u, tau, rtol=1e-12, atol=1e-9)
+
+
+def test_joint_controller_holds_the_robot_against_gravity():
+    # q* = q, qdot* = 0, and the compliance direction along z (a floor
+    # normal): the z stiffness is projected away, so only the gravity
+    # compensation keeps the robot from falling.
+    builder = DiagramBuilder()
+    plant, spec, _ = cylinder_plant()
+    plant = builder.AddSystem(plant)
+    controller = builder.AddSystem(joint_controller(plant, spec))
+    builder.Connect(
+        plant.get_state_output_port(), controller.GetInputPort("robot_state")
+    )
+    builder.Connect(
+        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
+    )
+    builder.ExportInput(controller.GetInputPort("desired_state"), "desired_state")
+    builder.ExportInput(controller.GetInputPort("surface_normal"), "surface_normal")
+    builder.ExportInput(controller.GetInputPort("contact_force"), "contact_force")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    x0 = np.r_[spec.q_nominal, np.zeros(6)]
+    diagram.GetInputPort("desired_state").FixValue(context, x0)
+    diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
+    diagram.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    simulator.AdvanceTo(1.0)
+    x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(x, x0, atol=1e-9)
+
+
+def test_limit_force_law_pulls_back_above_the_limit():
+    plant, spec, _ = cylinder_plant()
+    config = ControllerConfig()
+    law = LimitForceConfig(
+        force_limit=config.force_limit,
+        gain=config.limit_force_gain,
+        decay_time=config.limit_force_decay_time,
+        proportional_gain=config.limit_force_proportional_gain,
+    )
+    controller = joint_controller(plant, spec, config)
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
+    # Pushing into the -y face: q* is 1 cm deeper than q along +y.
+    q_star = q + np.r_[0.0, 0.01, 0.0, 0.0, 0.0, 0.0]
+    controller.GetInputPort("desired_state").FixValue(
+        context, np.r_[q_star, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0]
+    )
+    controller.GetInputPort("surface_normal").FixValue(context, [0.0, -1.0, 0.0])
+    controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+
+    def actuation():
+        return np.array(controller.GetOutputPort("actuation").Eval(context))
+
+    def state():
+        return np.array(controller.GetOutputPort("limit_force_state").Eval(context))
+
+    u_free = actuation()
+    simulator.AdvanceTo(0.0505)  # 51 updates (t = 0, ..., 0.050) at zero force
+    np.testing.assert_array_equal(state()[0], 0.0)
+    np.testing.assert_array_equal(actuation(), u_free)
+
+    # 5 N from the object (outward, -y), 2 N above the 3 N limit.
+    F = 5.0
+    controller.GetInputPort("contact_force").FixValue(context, [0.0, -F, 0.0])
+    simulator.AdvanceTo(0.1005)  # 50 updates, t = 0.051, ..., 0.100
+    e = state()[0]
+    np.testing.assert_allclose(e, 50 * 1e-3 * (F - config.force_limit), rtol=1e-9)
+    np.testing.assert_allclose(state()[1:], [0.0, -1.0, 0.0], atol=1e-15)
+    # u_f = (k_f e + k_p (F - F_lim)) J^T n_c with J^T n_c = (0, -1, 0, 0, 0, 0):
+    # a pull back out of the object, against the push (+y).
+    pull = config.limit_force_gain * e + config.limit_force_proportional_gain * (
+        F - config.force_limit
+    )
+    jt_nc = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0])
+    du = actuation() - u_free
+    np.testing.assert_allclose(du, pull * jt_nc, atol=1e-9)
+    assert du @ jt_nc > 10.0
+    assert actuation()[1] < u_free[1]
+
+    # The integral saturates at the anti-windup bound ...
+    simulator.AdvanceTo(0.2005)
+    np.testing.assert_allclose(state()[0], law.max_state, rtol=1e-12)
+    # ... and releases exponentially (tau = 0.2 s) once the force is gone,
+    # keeping the last measured normal.
+    controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    simulator.AdvanceTo(0.3005)  # 100 updates, t = 0.201, ..., 0.300
+    np.testing.assert_allclose(
+        state()[0], law.max_state * math.exp(-0.1 / law.decay_time), rtol=1e-9
+    )
+    np.testing.assert_allclose(state()[1:], [0.0, -1.0, 0.0], atol=1e-15)
+
+
+# ---------------------------------------------------------------------------
+# ExplorationMonitor
+
+
+class _Signals(LeafSystem):
+    """Test source: the tip on a circle and a contact force profile in time."""
+
+    def __init__(self, radius, omega, force_profile):
+        super().__init__()
+        self._radius, self._omega, self._force = radius, omega, force_profile
+        self.DeclareVectorOutputPort("tip_position", BasicVector(3), self._tip)
+        self.DeclareVectorOutputPort("contact_force", BasicVector(3), self._contact)
+
+    def _tip(self, context, output):
+        t = context.get_time()
+        r, w = self._radius, self._omega
+        output.SetFromVector([r * math.cos(w * t), r * math.sin(w * t), 0.3])
+
+    def _contact(self, context, output):
+        output.SetFromVector([0.0, 0.0, self._force(context.get_time())])
+
+
+def monitor_sim(period, threshold, settle, radius, omega, force_profile):
+    builder = DiagramBuilder()
+    signals = builder.AddSystem(_Signals(radius, omega, force_profile))
+    monitor = builder.AddSystem(
+        ExplorationMonitor(
+            period=period, contact_threshold=threshold, settle_time=settle
+        )
+    )
+    for name in ("tip_position", "contact_force"):
+        builder.Connect(signals.GetOutputPort(name), monitor.GetInputPort(name))
+    for name in ("travel", "max_contact_force", "first_contact_time"):
+        builder.ExportOutput(monitor.GetOutputPort(name), name)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    return diagram, simulator
+
+
+def test_monitor_integrates_the_path_length():
+    period, radius, omega = 0.01, 0.2, 1.5
+    diagram, simulator = monitor_sim(period, 1.0, 0.5, radius, omega, lambda t: 0.0)
+    context = simulator.get_mutable_context()
+    assert diagram.GetOutputPort("travel").Eval(context)[0] == 0.0
+    simulator.AdvanceTo(1.0 + period / 2)  # samples at 0, 0.01, ..., 1.0
+    travel = diagram.GetOutputPort("travel").Eval(context)[0]
+    # 100 chords of the circle, each 2 r sin(omega dt / 2).
+    chord = 2.0 * radius * math.sin(omega * period / 2.0)
+    np.testing.assert_allclose(travel, 100 * chord, rtol=1e-9)
+    np.testing.assert_allclose(travel, radius * omega * 1.0, rtol=1e-4)
+    assert math.isnan(diagram.GetOutputPort("first_contact_time").Eval(context)[0])
+    assert diagram.GetOutputPort("max_contact_force").Eval(context)[0] == 0.0
+
+
+def test_monitor_first_contact_and_peak_force():
+    # A 2 N/s ramp from t = 0.2 (crosses 1.45 N at t = 0.925), a peak of 6 N
+    # at t = 2.3, then down to 2 N.
+    def force(t):
+        if t < 2.0:
+            return max(0.0, 2.0 * (t - 0.2))
+        return max(2.0, 6.0 - 8.0 * abs(t - 2.3))
+
+    period = 0.01
+    diagram, simulator = monitor_sim(period, 1.45, 0.5, 0.1, 0.0, force)
+    context = simulator.get_mutable_context()
+
+    def out(name):
+        return diagram.GetOutputPort(name).Eval(context)[0]
+
+    simulator.AdvanceTo(0.9 + period / 2)
+    assert math.isnan(out("first_contact_time"))
+    simulator.AdvanceTo(1.2 + period / 2)
+    # First sample strictly above the threshold: t = 0.93 (F = 1.46 N).
+    np.testing.assert_allclose(out("first_contact_time"), 0.93, atol=1e-9)
+    # The peak is only recorded from settle_time (0.5 s) after first contact.
+    assert out("max_contact_force") == 0.0
+    simulator.AdvanceTo(3.0 + period / 2)
+    samples = [force(k * period) for k in range(143, 301)]  # t >= 0.93 + 0.5
+    np.testing.assert_allclose(out("max_contact_force"), max(samples), rtol=1e-12)
+    np.testing.assert_allclose(out("max_contact_force"), 6.0, atol=1e-9)
+    # Travel of a resting tip is zero.
+    assert out("travel") == 0.0
+
+
+# ---------------------------------------------------------------------------
+# SurfaceVisualizer
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return Meshcat()
+
+
+def test_surface_visualizer_draws_into_meshcat(meshcat):
+    gp = hemisphere_gp()
+    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.02)
+    visualizer = SurfaceVisualizer(meshcat=meshcat, period=0.1, chunk=5)
+    simulator = Simulator(visualizer)
+    context = simulator.get_mutable_context()
+    visualizer.GetInputPort("surface_mesh").FixValue(
+        context, AbstractValue.Make(SurfaceMesh.empty())
+    )
+    visualizer.GetInputPort("surface_version").FixValue(context, [0.0])
+    visualizer.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
+    visualizer.GetInputPort("tip_position").FixValue(context, _TIP)
+    visualizer.GetInputPort("contact_point").FixValue(context, _EQUATOR)
+    visualizer.GetInputPort("surface_normal").FixValue(context, [1.0, 0.0, 0.0])
+    visualizer.GetInputPort("direction").FixValue(context, [0.0, 0.0, -0.04])
+    simulator.Initialize()
+    for name in ("normal", "variance_gradient", "projected_gradient", "direction"):
+        assert meshcat.HasPath(f"{PREFIX}/arrows/{name}")
+    assert not meshcat.HasPath(f"{PREFIX}/surface/0000")
+    simulator.AdvanceTo(0.25)
+    assert not meshcat.HasPath(f"{PREFIX}/surface/0000")
+    visualizer.GetInputPort("surface_mesh").FixValue(context, AbstractValue.Make(mesh))
+    visualizer.GetInputPort("surface_version").FixValue(context, [1.0])
+    simulator.AdvanceTo(0.65)
+    assert meshcat.HasPath(f"{PREFIX}/surface/0000")
+    assert not meshcat.HasPath(f"{PREFIX}/surface/0001")
+    # 40 tactile points, drawn once at least `chunk` are new.
+    assert meshcat.HasPath(f"{PREFIX}/points/00000")
+    # Seven publishes (0, 0.1, ..., 0.6): one path chunk of five segments.
+    assert meshcat.HasPath(f"{PREFIX}/path/00000")
+    assert not meshcat.HasPath(f"{PREFIX}/path/00001")
