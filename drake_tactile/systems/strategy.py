@@ -129,11 +129,16 @@ class ExplorationStrategy(LeafSystem):
         acquisition = self._active(goal)
         value, gradient = acquisition.value_and_gradient(gp, x)
         s[3] = float(value[0])
+        finding = self._config.acquisition == "normal_finding"
+        if finding and goal >= self.num_goals:
+            s[:3] = 0.0  # all goals found: hold still on the last one
+            state.get_mutable_discrete_state(self._state).set_value(s)
+            return EventStatus.Succeeded()
         if self._config.kind == "greedy":
             previous = s[:3] if np.any(s[:3]) else None
             normal = gp.normal(x)[0]
             s[:3] = greedy_direction(normal, gradient[0], self._config.alpha, previous)
-        if self._config.acquisition == "normal_finding" and goal < self.num_goals:
+        if finding:
             in_contact = self._in_contact.Eval(context)[0] > 0.5
             if in_contact and s[3] > self._config.converged_value:
                 s[5] += self._update_period
@@ -142,8 +147,9 @@ class ExplorationStrategy(LeafSystem):
             if s[5] >= self._config.converged_time - 1e-9:
                 s[4] = goal + 1
                 s[5] = 0.0
-                if goal + 1 >= self.num_goals:
-                    s[:3] = 0.0  # all goals found: hold still on the last one
+                # A new goal starts afresh (the reversal guard must not keep
+                # the old goal's heading); after the last one, hold still.
+                s[:3] = 0.0
         state.get_mutable_discrete_state(self._state).set_value(s)
         return EventStatus.Succeeded()
 

@@ -162,6 +162,9 @@ class TactileSensor(LeafSystem):
     def _read_wrist(self, context, centre):
         ordinal, R_BJc = self._wrist
         F_weld = self._reaction_forces.Eval(context)[ordinal]
+        if not np.any(F_weld.get_coeffs()):
+            # Sampled ports read zero before the plant's first step.
+            return np.zeros(3), centre.copy()
         R = self._tip_pose(context).rotation().matrix() @ R_BJc
         # The weld's force on the tip balances contact and the tip's weight.
         force = -(R @ F_weld.translational()) - self._tip_weight

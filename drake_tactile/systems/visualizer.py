@@ -204,16 +204,24 @@ class SurfaceVisualizer(LeafSystem):
 
 
 def add_visualization(builder, scene_graph, meshcat, scenario, spec) -> None:
-    """Adds Drake's MeshcatVisualizer and the SurfaceVisualizer to a builder."""
-    from pydrake.visualization import (
-        ApplyVisualizationConfig,
-        VisualizationConfig,
-    )
+    """Adds Drake's MeshcatVisualizer and the SurfaceVisualizer to a builder.
 
-    ApplyVisualizationConfig(
-        VisualizationConfig(publish_contacts=True, publish_period=1 / 32),
+    Only Meshcat is used: no LCM publishers (which would send UDP multicast).
+    """
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+    from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+
+    MeshcatVisualizer.AddToBuilder(
         builder,
-        meshcat=meshcat,
+        scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(publish_period=1 / 32, prefix="illustration"),
+    )
+    ContactVisualizer.AddToBuilder(
+        builder,
+        builder.GetSubsystemByName("plant"),
+        meshcat,
+        ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=100.0),
     )
     visualizer = builder.AddNamedSystem(
         "surface_visualizer", SurfaceVisualizer(meshcat=meshcat)
