@@ -77,6 +77,7 @@ def robot_spec(plant, scenario, handles: pr2.Pr2Handles) -> RobotSpec:
         ),
         joint_limit_weight=JOINT_LIMIT_WEIGHT,
         joint_limit_margin=0.05,
+        min_tip_height=scenario.robot.min_tip_height,
     )
 
 

@@ -65,6 +65,10 @@ class RobotSpec:
     pointing: PointingSpec | None = None
     joint_limit_weight: float = 0.0
     joint_limit_margin: float = 0.05
+    # Workspace limit task on the tip height (None = off), margin [m], weight.
+    min_tip_height: float | None = None
+    height_limit_margin: float = 0.01
+    height_limit_weight: float = 10.0
 
 
 def add_cylinder_robot(plant, scenario) -> dict:
@@ -114,4 +118,5 @@ def cylinder_robot_spec(plant, scenario, handles) -> RobotSpec:
             damping=0.05,
             follow_normal=True,
         ),
+        min_tip_height=scenario.robot.min_tip_height,
     )

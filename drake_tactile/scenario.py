@@ -65,6 +65,8 @@ class RobotConfig:
     )
     # The only prior: the object lies somewhere along this direction (unit-less).
     approach_direction: list[float] = dc.field(default_factory=lambda: [0.0, 1.0, 0.0])
+    # Workspace limit task: keep the tip centre above this height [m]; None = off.
+    min_tip_height: float | None = None
     # PR2 only: torso lift joint position [m].
     torso_height: float = 0.10
     # PR2 only: base_footprint position in world [m] and yaw [rad].

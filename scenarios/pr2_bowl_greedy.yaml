@@ -16,6 +16,8 @@ robot:
   # Beside the near side of the bowl, below the rim; the prior is "ahead" (+x).
   initial_tip_position: [0.36, -0.19, 0.585]
   approach_direction: [1.0, 0.0, 0.0]
+  # Workspace limit task: the ball centre stays above the lower wall band.
+  min_tip_height: 0.575
 sensor:
   # The PR2 inferred contact from its wrist force exceeding 1 N.
   mode: wrist_force

@@ -13,6 +13,8 @@ robot:
   torso_height: 0.10
   initial_tip_position: [0.36, -0.19, 0.585]
   approach_direction: [1.0, 0.0, 0.0]
+  # Workspace limit task: the ball centre stays above the lower wall band.
+  min_tip_height: 0.575
 sensor:
   mode: wrist_force
   force_threshold: 1.0

@@ -68,8 +68,13 @@ def _screenshot(url: str, tmp_path, name: str) -> np.ndarray:
     png = tmp_path / f"{name}.png"
     profile = tmp_path / f"profile_{name}"
     proc = subprocess.run(
-        [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-         f"--screenshot={png}", url],
+        [
+            CHROMIUM,
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={profile}",
+            f"--screenshot={png}",
+            url,
+        ],
         capture_output=True,
         text=True,
         timeout=60,

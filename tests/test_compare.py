@@ -91,8 +91,10 @@ def test_reuses_existing_runs(result, tmp_path):
 def test_rejects_runs_of_another_object_or_missing(result, tmp_path):
     out, _ = result
     with pytest.raises(ValueError, match="explored a box"):
-        compare("sphere", tmp_path, sliding_runs={"greedy": out / "greedy"},
-                progress=False)
+        compare(
+            "sphere", tmp_path, sliding_runs={"greedy": out / "greedy"}, progress=False
+        )
     with pytest.raises(FileNotFoundError, match="no run.json"):
-        compare("box", tmp_path, sliding_runs={"greedy": tmp_path / "nope"},
-                progress=False)
+        compare(
+            "box", tmp_path, sliding_runs={"greedy": tmp_path / "nope"}, progress=False
+        )

@@ -408,3 +408,38 @@ def joint_limit_task(
         stiffness=np.diag(float(weight) * ramp),
         damping=np.diag(float(damping_weight) * ramp),
     )
+
+
+def height_limit_task(
+    x: np.ndarray,
+    J_pos: np.ndarray,
+    z_min: float,
+    margin: float,
+    weight: float,
+) -> Task:
+    """One-sided limit on the tip height, ``z >= z_min`` (a workspace limit).
+
+    The Cartesian analogue of ``joint_limit_task``: the 1-D task map is the
+    tip height ``z = x_3`` with Jacobian ``J_pos[2]`` (1, n). With the safe
+    edge ``lo = z_min + margin`` and the penetration ``v = max(lo - z, 0)``,
+    the reference is ``max(z, lo)`` and the stiffness ``weight (v/margin)^2``:
+    zero above the band, growing smoothly below it, so nothing switches. It
+    is how the controller honours the range restriction (31)-(32) that the
+    strategy only discourages ("even with a limit task in the controller
+    framework, the exploration strategy does not recognize these limits").
+    """
+    if not margin > 0.0:
+        raise ValueError("margin must be > 0")
+    x = np.asarray(x, dtype=float).reshape(3)
+    J_pos = np.asarray(J_pos, dtype=float)
+    lo = float(z_min) + float(margin)
+    z = float(x[2])
+    v = max(lo - z, 0.0)
+    return Task(
+        jacobian=J_pos[2:3, :],
+        value=np.array([z]),
+        position_ref=np.array([max(z, lo)]),
+        velocity_ref=None,
+        stiffness=np.array([[float(weight) * (v / margin) ** 2]]),
+        damping=np.zeros((1, 1)),
+    )

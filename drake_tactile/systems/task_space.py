@@ -11,6 +11,7 @@ from drake_tactile.control.ik import solve_ik
 from drake_tactile.control.tasks import (
     contact_velocity_task,
     force_gate,
+    height_limit_task,
     joint_limit_task,
     pointing_task,
     posture_task,
@@ -33,7 +34,7 @@ class TaskSpaceController(LeafSystem):
       gate g = clip(|F| / gate_force, 0, 1) shortens the sideways step when
       the contact is light (no switching);
     - a posture task (the paper's regulariser, y_ref = q0);
-    - the robot's optional pointing and joint-limit tasks.
+    - the robot's optional pointing, joint-limit and tip-height-limit tasks.
 
     Before the first contact (``has_surface`` = 0) n_F is undefined; the
     controller then pushes along ``approach_direction``, the only prior the
@@ -155,6 +156,16 @@ class TaskSpaceController(LeafSystem):
                     spec.upper,
                     spec.joint_limit_margin,
                     spec.joint_limit_weight,
+                )
+            )
+        if spec.min_tip_height is not None:
+            tasks.append(
+                height_limit_task(
+                    x,
+                    Jc,
+                    spec.min_tip_height,
+                    spec.height_limit_margin,
+                    spec.height_limit_weight,
                 )
             )
         q_star_c, qdot_star_c = solve_ik(tasks, qc)
