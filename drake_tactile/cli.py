@@ -100,7 +100,20 @@ def _explore(args) -> int:
 def _compare(args) -> int:
     from drake_tactile.compare import compare
 
-    compare(args.object, Path(args.out), seed=args.seed or 0, n_probes=args.probes)
+    runs = None
+    if args.runs:
+        bad = [r for r in args.runs if "=" not in r]
+        if bad:
+            raise ValueError(f"--runs takes NAME=DIR pairs, got '{bad[0]}'")
+        runs = dict(r.split("=", 1) for r in args.runs)
+    compare(
+        args.object,
+        Path(args.out),
+        seed=args.seed or 0,
+        n_probes=args.probes,
+        max_travel=args.max_travel,
+        sliding_runs=runs,
+    )
     return 0
 
 
@@ -158,6 +171,15 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", default="out/compare")
     compare.add_argument("--seed", type=int, default=0)
     compare.add_argument("--probes", type=int, default=60)
+    compare.add_argument(
+        "--max-travel", type=float, help="travel budget of the sliding runs [m]"
+    )
+    compare.add_argument(
+        "--runs",
+        nargs="+",
+        metavar="NAME=DIR",
+        help="reuse existing sliding runs (e.g. greedy=out/box_greedy)",
+    )
     compare.set_defaults(func=_compare)
 
     scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")

@@ -109,6 +109,10 @@ def run(
         return diagram.GetOutputPort(name).Eval(diagram_context)
 
     if meshcat is not None:
+        lower = np.asarray(scenario.gp.workspace_lower, dtype=float)
+        upper = np.asarray(scenario.gp.workspace_upper, dtype=float)
+        centre, size = 0.5 * (lower + upper), float(np.max(upper - lower))
+        meshcat.SetCameraPose(centre + size * np.array([0.9, -1.2, 0.8]), centre)
         meshcat.StartRecording(set_visualizations_while_recording=True)
     simulator.Initialize()
 

@@ -165,7 +165,7 @@ class ControllerConfig:
     limit_force_gain: float = 50.0
     limit_force_decay_time: float = 0.2
     # Proportional part of the limit-force law [-] (N of pull per N of excess).
-    limit_force_proportional_gain: float = 10.0
+    limit_force_proportional_gain: float = 20.0
     # IK / task-space controller period [s] (the paper: 100 Hz).
     period: float = 0.01
 

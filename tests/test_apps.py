@@ -13,6 +13,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 EXPLORE = ROOT / "apps" / "explore.py"
 MAX_TRAVEL = 0.3
+
+pytestmark = pytest.mark.slow
 SAMPLE_KEYS = {
     "time_s",
     "travel_m",

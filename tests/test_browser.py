@@ -16,23 +16,10 @@ import subprocess
 import numpy as np
 import pytest
 from matplotlib import image as mpimg
+from pydrake.geometry import Meshcat
 
-CHROMIUM = shutil.which("chromium")
-if CHROMIUM is None:
-    if os.environ.get("CI"):
-        pytest.fail(
-            "chromium is not installed; CI must provide it (.ci/run installs it)",
-            pytrace=False,
-        )
-    pytest.skip(
-        "chromium not installed (apt-get install chromium); browser tests skipped",
-        allow_module_level=True,
-    )
-
-from pydrake.geometry import Meshcat  # noqa: E402
-
-from drake_tactile.run import run  # noqa: E402
-from drake_tactile.scenario import load_scenario  # noqa: E402
+from drake_tactile.run import run
+from drake_tactile.scenario import load_scenario
 
 # The flags from docs (drake_notes, Meshcat section), minus the per-call ones.
 CHROMIUM_FLAGS = [
@@ -52,6 +39,22 @@ CHROMIUM_FLAGS = [
 MIN_SURFACE_PIXELS = 300
 MIN_RED_PIXELS = 100
 
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    """The chromium executable: a failure in CI when missing, else a skip."""
+    path = shutil.which("chromium")
+    if path is None:
+        if os.environ.get("CI"):
+            pytest.fail(
+                "chromium is not installed; CI must provide it (.ci/run installs it)",
+                pytrace=False,
+            )
+        pytest.skip("chromium not installed (apt-get install chromium)")
+    return path
+
 
 @pytest.fixture(scope="module")
 def explored(tmp_path_factory):
@@ -64,12 +67,12 @@ def explored(tmp_path_factory):
     yield out, meshcat, record
 
 
-def _screenshot(url: str, tmp_path, name: str) -> np.ndarray:
+def _screenshot(chromium: str, url: str, tmp_path, name: str) -> np.ndarray:
     png = tmp_path / f"{name}.png"
     profile = tmp_path / f"profile_{name}"
     proc = subprocess.run(
         [
-            CHROMIUM,
+            chromium,
             *CHROMIUM_FLAGS,
             f"--user-data-dir={profile}",
             f"--screenshot={png}",
@@ -133,13 +136,15 @@ def test_static_html_has_surface_objects_and_animation(explored):
     assert b"visible" in animation and b"quaternion" in animation
 
 
-def test_static_html_renders_surface_and_robot(explored, tmp_path):
+def test_static_html_renders_surface_and_robot(chromium, explored, tmp_path):
     out, _, _ = explored
-    pixels = _screenshot((out / "meshcat.html").resolve().as_uri(), tmp_path, "static")
+    pixels = _screenshot(
+        chromium, (out / "meshcat.html").resolve().as_uri(), tmp_path, "static"
+    )
     _assert_scene_drawn(pixels)
 
 
-def test_live_meshcat_renders_surface_and_robot(explored, tmp_path):
+def test_live_meshcat_renders_surface_and_robot(chromium, explored, tmp_path):
     _, meshcat, _ = explored
-    pixels = _screenshot(meshcat.web_url(), tmp_path, "live")
+    pixels = _screenshot(chromium, meshcat.web_url(), tmp_path, "live")
     _assert_scene_drawn(pixels)

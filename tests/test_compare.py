@@ -11,6 +11,8 @@ N_PROBES = 15
 MAX_TRAVEL = 0.3
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):

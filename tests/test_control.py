@@ -24,6 +24,7 @@ from drake_tactile.control.tasks import (
     Task,
     contact_velocity_task,
     force_gate,
+    height_limit_task,
     joint_limit_task,
     pointing_task,
     posture_task,
@@ -564,3 +565,38 @@ def test_limit_force_caps_force_in_a_closed_loop_toy():
         assert np.median(tail) == pytest.approx(3.0, abs=0.01)
         assert tail.max() < 3.05 and tail.min() > 2.95
         assert forces.max() < 4.0  # without the law the force settles at 5 N
+
+
+def test_height_limit_task_is_inert_above_and_pushes_up_below():
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(3, 7))
+    above = height_limit_task([0.1, 0.2, 0.60], J, z_min=0.56, margin=0.01, weight=10)
+    assert above.stiffness[0, 0] == 0.0
+    assert above.position_ref[0] == pytest.approx(0.60)
+    np.testing.assert_array_equal(above.jacobian, J[2:3])
+    below = height_limit_task([0.1, 0.2, 0.565], J, z_min=0.56, margin=0.01, weight=10)
+    # Half-way into the band: weight (v/m)^2 with v = 5 mm, m = 10 mm.
+    assert below.stiffness[0, 0] == pytest.approx(10 * 0.25)
+    assert below.position_ref[0] == pytest.approx(0.57)
+    # Continuous at the band's edge: no switching.
+    edge = height_limit_task([0, 0, 0.57 - 1e-9], J, z_min=0.56, margin=0.01, weight=10)
+    assert edge.stiffness[0, 0] < 1e-12
+    with pytest.raises(ValueError, match="margin"):
+        height_limit_task([0, 0, 0], J, z_min=0.0, margin=0.0, weight=1)
+
+
+def test_limit_force_proportional_part_acts_only_above_the_limit():
+    cfg = LimitForceConfig(force_limit=3.0, gain=50.0, proportional_gain=10.0)
+    J = np.eye(3)
+    n_c = np.array([0.0, 0.0, 1.0])
+    # Below or at the limit with e = 0: no pull at all (free motion unchanged).
+    for force in (0.0, 2.0, 3.0):
+        np.testing.assert_array_equal(
+            limit_force_torque(0.0, J, n_c, cfg, force), np.zeros(3)
+        )
+    # Above: k_p (F - F_lim) + k_f e along +n_c (out of the object).
+    u = limit_force_torque(0.01, J, n_c, cfg, 4.0)
+    np.testing.assert_allclose(u, [0.0, 0.0, 50 * 0.01 + 10 * 1.0])
+    assert limit_force_pull(0.0, cfg, 3.0 + 1e-9) == pytest.approx(1e-8)
+    with pytest.raises(ValueError, match="proportional_gain"):
+        LimitForceConfig(proportional_gain=-1.0)

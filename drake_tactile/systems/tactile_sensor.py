@@ -63,7 +63,7 @@ class TactileSensor(LeafSystem):
                 if plant.get_joint(j).child_body().index() == tip_body.index()
             ]
             if not welds:
-                raise ValueError("wrist_force mode needs a joint whose child is the tip")
+                raise ValueError("wrist_force mode needs a joint with the tip as child")
             joint = welds[0]
             X_BJc = joint.frame_on_child().GetFixedPoseInBodyFrame()
             self._wrist = (ordinals[int(joint.index())], X_BJc.rotation().matrix())
