@@ -171,3 +171,68 @@ def surface_error(
         estimate_to_truth=e2t,
         truth_to_estimate=t2e,
     )
+
+
+def true_normal(obj, points, step: float = 1e-5) -> np.ndarray:
+    """(m, 3) outward unit normals of ``obj`` at (or near) ``points``.
+
+    The normalised central-difference gradient of the object's exact signed
+    distance, evaluated at the closest surface points.
+    """
+    P = np.asarray(obj.closest_point(np.atleast_2d(points)), dtype=float)
+    g = np.zeros_like(P)
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = step
+        g[:, k] = (obj.signed_distance(P + e) - obj.signed_distance(P - e)) / (2 * step)
+    norm = np.linalg.norm(g, axis=1, keepdims=True)
+    return g / np.where(norm > 0, norm, 1.0)
+
+
+def surface_path_length(obj, start, goal, *, resolution: float = 0.002) -> float:
+    """Shortest path length on the true surface between two points [m].
+
+    Dijkstra over the edges of a fine tessellation of the object (its
+    ``triangle_mesh``, split to edges no longer than ``resolution``) between
+    the vertices nearest the two points' closest surface points. A path
+    along mesh edges overestimates the geodesic by a few percent at most
+    (a zig-zag across triangles); the support face is part of the surface.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
+
+    V, F = obj.triangle_mesh()
+    V, F = _split_long_edges(np.asarray(V, float), np.asarray(F, int), resolution)
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    E = np.unique(np.sort(E, axis=1), axis=0)
+    w = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+    graph = coo_matrix((w, (E[:, 0], E[:, 1])), shape=(len(V), len(V))).tocsr()
+    ends = obj.closest_point(np.array([start, goal], dtype=float))
+    _, (i, j) = cKDTree(V).query(ends)
+    d = dijkstra(graph, directed=False, indices=int(i))[int(j)]
+    return float(d)
+
+
+def _split_long_edges(V, F, max_edge: float, max_rounds: int = 12):
+    """Midpoint-subdivides every triangle until all edges are <= max_edge."""
+    for _ in range(max_rounds):
+        lengths = np.linalg.norm(V[F] - V[np.roll(F, -1, axis=1)], axis=2)
+        if lengths.max() <= max_edge:
+            break
+        edges = np.sort(np.stack([F, np.roll(F, -1, axis=1)], axis=2), axis=2)
+        unique, inverse = np.unique(edges.reshape(-1, 2), axis=0, return_inverse=True)
+        mids = 0.5 * (V[unique[:, 0]] + V[unique[:, 1]])
+        m = (len(V) + inverse.reshape(-1, 3)).astype(int)
+        V = np.vstack([V, mids])
+        a, b, c = F[:, 0], F[:, 1], F[:, 2]
+        ab, bc, ca = m[:, 0], m[:, 1], m[:, 2]
+        F = np.concatenate(
+            [
+                np.stack([a, ab, ca], 1),
+                np.stack([ab, b, bc], 1),
+                np.stack([ca, bc, c], 1),
+                np.stack([ab, bc, ca], 1),
+            ]
+        )
+    return V, F

@@ -26,7 +26,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_tactile.diagram import build_exploration_diagram
-from drake_tactile.metrics import surface_error
+from drake_tactile.metrics import surface_error, surface_path_length, true_normal
 from drake_tactile.scenario import Scenario, scenario_to_dict
 from drake_tactile.scene import scenario_object
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
@@ -123,6 +123,9 @@ def run(
     sim_wall = 0.0
     metric_wall = 0.0
     last_version = 0
+    # Normal finding: (travel, contact point, time) where each goal began / ended.
+    goal_marks: list[tuple[float, np.ndarray, float]] = []
+    last_goal = 0
     reason = "time budget"
     k = 0
     while True:
@@ -168,6 +171,11 @@ def run(
             goal_index=int(port("goal_index")[0]),
         )
         samples.append(sample)
+        if not goal_marks and sample.in_contact:
+            goal_marks.append((travel, np.array(port("contact_point")), sample.time_s))
+        if sample.goal_index != last_goal:
+            last_goal = sample.goal_index
+            goal_marks.append((travel, np.array(port("contact_point")), sample.time_s))
         bar.update(travel, sample.time_s, sample.n_points, u)
         if travel >= stop.max_travel:
             reason = "travel budget"
@@ -227,6 +235,10 @@ def run(
         if sim_wall > 0
         else 0.0,
     }
+    if scenario.strategy.acquisition == "normal_finding":
+        summary["normal_goals"] = _normal_goals(
+            scenario, obj, goal_marks, summary["travel_m"]
+        )
     record = {
         "scenario": scenario_to_dict(scenario),
         "samples": [dc.asdict(s) for s in samples],
@@ -234,6 +246,43 @@ def run(
     }
     _write_outputs(out, record, gp, final_mesh, meshcat)
     return record
+
+
+def _normal_goals(scenario, obj, marks, total_travel) -> list[dict]:
+    """One entry per desired normal: travel, shortest true path, angle error.
+
+    Goal k starts where goal k-1 was declared found (goal 0 at the first
+    contact) and ends where the strategy declared it found. The shortest
+    path is measured on the true surface between those contact points; the
+    angle is between n_d and the true surface normal at the goal point.
+    """
+    goals = []
+    for k, n_d in enumerate(scenario.strategy.desired_normals):
+        n_d = np.asarray(n_d, dtype=float)
+        entry = {
+            "desired_normal": n_d.tolist(),
+            "found": k + 1 < len(marks),
+            "found_time_s": None,
+            "travel_m": None,
+            "shortest_path_m": None,
+            "angle_error_deg": None,
+        }
+        if k < len(marks):
+            start_travel, start_point, _ = marks[k]
+            if k + 1 < len(marks):
+                end_travel, end_point, end_time = marks[k + 1]
+                normal = true_normal(obj, end_point)[0]
+                cosine = float(np.clip(normal @ n_d / np.linalg.norm(n_d), -1, 1))
+                entry.update(
+                    found_time_s=end_time,
+                    travel_m=end_travel - start_travel,
+                    shortest_path_m=surface_path_length(obj, start_point, end_point),
+                    angle_error_deg=float(np.degrees(np.arccos(cosine))),
+                )
+            else:
+                entry["travel_m"] = total_travel - start_travel
+        goals.append(entry)
+    return goals
 
 
 def _write_outputs(out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat) -> None:

@@ -40,6 +40,8 @@ class ExplorationStrategy(LeafSystem):
     - ``global``: every ``replan_period`` a Dijkstra path (29) on the current
       surface mesh toward the acquisition's maximum, cut to ``horizon``
       (receding horizon); d points from the tip to the path ``alpha`` ahead.
+      Where the path is used up before the next re-plan (or the target is
+      where the tip already is), the greedy step fills in.
 
     With the normal-finding acquisition (30) the desired normals are visited
     in order: a goal counts as found once a > ``converged_value`` for
@@ -134,10 +136,10 @@ class ExplorationStrategy(LeafSystem):
             s[:3] = 0.0  # all goals found: hold still on the last one
             state.get_mutable_discrete_state(self._state).set_value(s)
             return EventStatus.Succeeded()
-        if self._config.kind == "greedy":
-            previous = s[:3] if np.any(s[:3]) else None
-            normal = gp.normal(x)[0]
-            s[:3] = greedy_direction(normal, gradient[0], self._config.alpha, previous)
+        # The greedy step (28); for the global strategy it is the fallback.
+        previous = s[:3] if np.any(s[:3]) else None
+        normal = gp.normal(x)[0]
+        s[:3] = greedy_direction(normal, gradient[0], self._config.alpha, previous)
         if finding:
             in_contact = self._in_contact.Eval(context)[0] > 0.5
             if in_contact and s[3] > self._config.converged_value:
@@ -182,8 +184,10 @@ class ExplorationStrategy(LeafSystem):
                 x = self._contact_point.Eval(context)
                 d = direction_along_path(path, x, self._config.alpha)
                 norm = np.linalg.norm(d)
-                output.SetFromVector(d * (self._config.alpha / norm) if norm > 0 else d)
-                return
-            output.SetFromVector(np.zeros(3))
-            return
+                if norm > 0.25 * self._config.alpha:
+                    output.SetFromVector(d * (self._config.alpha / norm))
+                    return
+            # No path yet, or its end is reached (the target is here, or the
+            # planning mesh's component around the tip is all explored):
+            # take the greedy step until the next re-plan.
         output.SetFromVector(s[:3])
