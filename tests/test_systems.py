@@ -615,9 +615,13 @@ def test_global_strategy_follows_its_plan():
     mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.03, with_variance=False)
     path = planner.receding_horizon(planner.plan(gp, mesh, _EQUATOR), 0.1)
     expected = direction_along_path(path, _EQUATOR, alpha)
+    # Only its tangential part moves the tip (16), rescaled to alpha.
+    n = gp.normal(_EQUATOR)[0]
+    expected = expected - (expected @ n) * n
     np.testing.assert_allclose(
         d, alpha * expected / np.linalg.norm(expected), atol=1e-12
     )
+    assert abs(d @ n) < 1e-12
     # The plan heads for the most uncertain region: the unseen lower half.
     assert d[2] < 0
 

@@ -99,6 +99,7 @@ class ExplorationStrategy(LeafSystem):
                 self.discrete_state_ticket(self._state),
                 self.abstract_state_ticket(self._path),
                 self._contact_point.ticket(),
+                self._gp_model.ticket(),
             },
         )
         self.DeclareVectorOutputPort(
@@ -183,11 +184,16 @@ class ExplorationStrategy(LeafSystem):
             if len(path) >= 2 and int(s[4]) < self.num_goals:
                 x = self._contact_point.Eval(context)
                 d = direction_along_path(path, x, self._config.alpha)
+                # Only the tangential part moves the tip (16): the planning
+                # mesh is a coarse, older surface estimate, so its path can
+                # point into or out of the current tangent plane.
+                n = self._gp_model.Eval(context).normal(x)[0]
+                d = d - (d @ n) * n
                 norm = np.linalg.norm(d)
                 if norm > 0.25 * self._config.alpha:
                     output.SetFromVector(d * (self._config.alpha / norm))
                     return
-            # No path yet, or its end is reached (the target is here, or the
-            # planning mesh's component around the tip is all explored):
-            # take the greedy step until the next re-plan.
+            # No path yet, its end is reached, or it leaves the tangent plane
+            # (the target is here, or the planning mesh is off): take the
+            # greedy step until the next re-plan.
         output.SetFromVector(s[:3])
