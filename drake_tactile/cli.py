@@ -92,8 +92,13 @@ def _explore(args) -> int:
         f"real-time factor {s['realtime_factor']:.2f}"
     )
     print(f"Wrote {out.resolve()}/run.json, surface.obj, data.npz and plots")
-    if meshcat is not None and args.wait:
-        input("Meshcat is still serving the recording; press Enter to quit. ")
+    if meshcat is not None and (args.wait or args.command == "demo"):
+        if sys.stdin.isatty():
+            meshcat.PublishRecording()
+            input(
+                f"Meshcat at {meshcat.web_url()} replays the run (Animations "
+                "panel); press Enter to quit. "
+            )
     return 0
 
 

@@ -149,7 +149,9 @@ class ControllerConfig:
     # Tangent-plane damping weight [-].
     tangent_damping: float = 1.0
     # Force at which the sideways step reaches full length [N].
-    gate_force: float = 1.5
+    gate_force: float = 2.0
+    # Longest sideways reference step of (16); longer steps are cut [m].
+    max_step: float = 0.04
     # Posture task weights on translations / rotations (cylinder) [-].
     posture_weight: float = 1e-4
     posture_rotation_weight: float = 0.1

@@ -140,7 +140,7 @@ class TaskSpaceController(LeafSystem):
                 x,
                 Jc,
                 n,
-                projected_reference(x, n, step),
+                projected_reference(x, n, step, c.max_step),
                 c.tangent_stiffness,
                 c.tangent_damping,
             ),
