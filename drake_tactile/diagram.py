@@ -109,6 +109,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
             spec=spec,
             config=scenario.controller,
             approach_direction=scenario.robot.approach_direction,
+            contact_threshold=scenario.sensor.force_threshold,
         ),
     )
     joint = builder.AddNamedSystem(

@@ -150,6 +150,10 @@ class ControllerConfig:
     tangent_damping: float = 1.0
     # Force at which the sideways step reaches full length [N].
     gate_force: float = 2.0
+    # Weight of the measured contact normal (the contact force's direction)
+    # blended into the GP normal n_F of the tasks while in contact [-]; 0 is
+    # the paper's pure GP parameterisation.
+    measured_normal_weight: float = 0.0
     # Longest sideways reference step of (16); longer steps are cut [m].
     max_step: float = 0.04
     # Posture task weights on translations / rotations (cylinder) [-].

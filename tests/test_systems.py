@@ -978,3 +978,31 @@ def test_surface_visualizer_draws_into_meshcat(meshcat):
     # Seven publishes (0, 0.1, ..., 0.6): one path chunk of five segments.
     assert meshcat.HasPath(f"{PREFIX}/path/00000")
     assert not meshcat.HasPath(f"{PREFIX}/path/00001")
+
+
+@pytest.mark.parametrize("beta", [0.0, 0.5, 1.0])
+def test_task_space_blends_the_measured_contact_normal(beta):
+    """measured_normal_weight mixes the contact force direction into n_F."""
+    plant, spec, _ = cylinder_plant(tip=_TIP)
+    config = ControllerConfig(measured_normal_weight=beta)
+    controller = TaskSpaceController(
+        plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
+    )
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal.copy()
+    controller.GetInputPort("robot_state").FixValue(
+        context, np.concatenate([q, np.zeros(6)])
+    )
+    gp = hemisphere_gp()
+    controller.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
+    controller.GetInputPort("has_surface").FixValue(context, [1.0])
+    controller.GetInputPort("direction").FixValue(context, np.zeros(3))
+    force = np.array([0.0, 0.0, 3.0])  # the object pushes the tip straight up
+    controller.GetInputPort("contact_force").FixValue(context, force)
+    simulator.AdvanceTo(0.005)
+    n = np.array(controller.GetOutputPort("surface_normal").Eval(context))
+    x, _ = tip_jacobian(plant, spec, q)
+    n_gp = gp.normal(x)[0]
+    expected = (1 - beta) * n_gp + beta * force / 3.0
+    np.testing.assert_allclose(n, expected / np.linalg.norm(expected), atol=1e-12)

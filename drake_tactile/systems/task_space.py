@@ -36,6 +36,10 @@ class TaskSpaceController(LeafSystem):
     - a posture task (the paper's regulariser, y_ref = q0);
     - the robot's optional pointing, joint-limit and tip-height-limit tasks.
 
+    With ``measured_normal_weight`` > 0, the measured contact normal (the
+    direction of the contact force, above ``contact_threshold``) is blended
+    into n_F while in contact (off by default: the paper's pure GP tasks).
+
     Before the first contact (``has_surface`` = 0) n_F is undefined; the
     controller then pushes along ``approach_direction``, the only prior the
     paper allows. Joints outside ``spec.controlled`` are held at their
@@ -63,8 +67,10 @@ class TaskSpaceController(LeafSystem):
         spec: RobotSpec,
         config: ControllerConfig,
         approach_direction,
+        contact_threshold: float = 1.0,
     ):
         super().__init__()
+        self._contact_threshold = float(contact_threshold)
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
         self._spec = spec
@@ -129,7 +135,13 @@ class TaskSpaceController(LeafSystem):
             g = gp.normal(x)[0]
             if np.linalg.norm(g) > 0.5:
                 n = g
-            force = float(np.linalg.norm(self._contact_force.Eval(context)))
+            f = self._contact_force.Eval(context)
+            force = float(np.linalg.norm(f))
+            beta = c.measured_normal_weight
+            if beta > 0 and force > self._contact_threshold:
+                blend = (1.0 - beta) * n + beta * (f / force)
+                if np.linalg.norm(blend) > 1e-6:
+                    n = blend / np.linalg.norm(blend)
             step = force_gate(force, c.gate_force) * self._direction.Eval(context)
         else:
             n = -self._approach
