@@ -18,7 +18,11 @@ from drake_tactile.robots import PointingSpec, RobotSpec, make_parser
 # The damping is bounded by the explicit 1 kHz loop: Kd dt / I_eff < 2 on
 # the light wrist links.
 ARM_KP = np.array([150.0, 150.0, 60.0, 60.0, 20.0, 20.0, 6.0])
-ARM_KD = np.array([40.0, 40.0, 10.0, 10.0, 1.5, 1.5, 0.5])
+ARM_KD = np.array([8.0, 8.0, 2.0, 2.0, 0.5, 0.5, 0.2])
+# Isotropic tip damping added as d J^T J [N s/m]: with it the contact push
+# presses about equally hard in every direction (the diagonal joint damping
+# alone gave 33-160 N s/m depending on the direction).
+CARTESIAN_DAMPING = 100.0
 # Posture regulariser of the IK (the paper's y_ref = q0) [-].
 ARM_POSTURE = 1e-3
 # Palm x axis (the ball's approach axis) pointing straight down.
@@ -78,6 +82,7 @@ def robot_spec(plant, scenario, handles: pr2.Pr2Handles) -> RobotSpec:
         joint_limit_weight=JOINT_LIMIT_WEIGHT,
         joint_limit_margin=0.05,
         min_tip_height=scenario.robot.min_tip_height,
+        cartesian_damping=CARTESIAN_DAMPING,
     )
 
 

@@ -65,6 +65,9 @@ class RobotSpec:
     pointing: PointingSpec | None = None
     joint_limit_weight: float = 0.0
     joint_limit_margin: float = 0.05
+    # Isotropic task-space damping at the tip [N s/m], mapped to the joints as
+    # J^T d J and added to the diagonal kd; None = kd alone (see controller.md).
+    cartesian_damping: float | None = None
     # Workspace limit task on the tip height (None = off), margin [m], weight.
     min_tip_height: float | None = None
     height_limit_margin: float = 0.01

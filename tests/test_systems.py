@@ -666,9 +666,10 @@ def tip_jacobian(plant, spec, q):
     return x.reshape(3), J
 
 
-@pytest.mark.parametrize("force_magnitude, gate", [(0.75, 0.5), (3.0, 1.0)])
-def test_task_space_ik_satisfies_the_tasks(force_magnitude, gate):
-    d = np.array([0.01, -0.02, -0.035])
+@pytest.mark.parametrize("force_fraction, gate", [(0.5, 0.5), (1.5, 1.0)])
+def test_task_space_ik_satisfies_the_tasks(force_fraction, gate):
+    force_magnitude = force_fraction * ControllerConfig().gate_force
+    d = np.array([0.008, -0.016, -0.028])  # shorter than max_step: not clipped
     force = force_magnitude * np.array([0.6, 0.0, 0.8])
     plant, spec, config, gp, q, q_star, qdot_star, n_used = task_space_sim(
         1.0, d, force
@@ -1006,3 +1007,18 @@ def test_task_space_blends_the_measured_contact_normal(beta):
     n_gp = gp.normal(x)[0]
     expected = (1 - beta) * n_gp + beta * force / 3.0
     np.testing.assert_allclose(n, expected / np.linalg.norm(expected), atol=1e-12)
+
+
+def test_task_space_cuts_a_remote_reference_to_max_step():
+    """Eq. (16): a remote reference is interpolated, still on the tangent plane."""
+    d = np.array([0.05, -0.1, -0.15])  # far longer than max_step
+    force = 3.0 * np.array([0.6, 0.0, 0.8])
+    plant, spec, config, gp, q, q_star, _, _ = task_space_sim(1.0, d, force)
+    x, _ = tip_jacobian(plant, spec, q)
+    n = gp.normal(x)[0]
+    step = q_star[:3] - q[:3]
+    k, w_t = config.tangent_stiffness, config.posture_weight
+    np.testing.assert_allclose(
+        np.linalg.norm(step), k / (k + w_t) * config.max_step, rtol=1e-9
+    )
+    assert abs(step @ n) < 1e-12

@@ -26,6 +26,10 @@ class JointPdLimitForceController(LeafSystem):
     - Kp_hat = P Kp_base P with P = I - gamma p p^T / p^T p and
       p = J_pos^T n_F (21)-(23): compliance toward the object. Only the
       stiffness is projected, not the damping (see docs/controller.md).
+    - Kd is the robot's diagonal joint damping, plus, when the spec sets a
+      ``cartesian_damping`` d, the isotropic tip damping mapped to the joints,
+      d J_pos^T J_pos: the contact push Kd (qdot* - qdot) then presses with
+      d * push_speed whatever the arm's posture.
     - u_f is the limit-force law (docs/controller.md): an integral state e,
       advanced every ``time_step`` from the measured contact force, pulls
       the tip back along the measured contact normal while the force
@@ -126,8 +130,11 @@ class JointPdLimitForceController(LeafSystem):
         s = context.get_discrete_state(self._force_state).get_value()
         force = float(np.linalg.norm(self._contact_force.Eval(context)))
         u_f = limit_force_torque(s[0], J, s[1:], self._limit, force)
+        kd = self._kd
+        if self._spec.cartesian_damping is not None:
+            kd = np.diag(kd) + self._spec.cartesian_damping * (J.T @ J)
         tau = pd_torque(
-            desired[: self._nq], q, desired[self._nq :], v, kp_hat, self._kd, u_f
+            desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f
         )
         if self._spec.controller_gravity_compensation:
             tau -= plant.CalcGravityGeneralizedForces(ctx)
