@@ -108,17 +108,25 @@ def bench_surface(rng, n=2000):
     gp.add(X, Y)
     bounds = np.array([[-0.25] * 3, [0.25] * 3])
     dense_stats, band_stats = {}, {}
-    dense_mesh = extract_surface(gp, bounds, 64, narrow_band=False,
-                                 with_variance=False, stats=dense_stats)
-    band_mesh = extract_surface(gp, bounds, 64, narrow_band=True,
-                                with_variance=False, stats=band_stats)
-    same = (dense_mesh.vertices.shape == band_mesh.vertices.shape
-            and np.array_equal(dense_mesh.faces, band_mesh.faces)
-            and float(np.abs(dense_mesh.vertices - band_mesh.vertices).max()) < 1e-9)
-    t_dense = timed(lambda: extract_surface(gp, bounds, 64, narrow_band=False,
-                                            with_variance=False), 3)
-    t_band = timed(lambda: extract_surface(gp, bounds, 64, narrow_band=True,
-                                           with_variance=False), 7)
+    dense_mesh = extract_surface(
+        gp, bounds, 64, narrow_band=False, with_variance=False, stats=dense_stats
+    )
+    band_mesh = extract_surface(
+        gp, bounds, 64, narrow_band=True, with_variance=False, stats=band_stats
+    )
+    same = (
+        dense_mesh.vertices.shape == band_mesh.vertices.shape
+        and np.array_equal(dense_mesh.faces, band_mesh.faces)
+        and float(np.abs(dense_mesh.vertices - band_mesh.vertices).max()) < 1e-9
+    )
+    t_dense = timed(
+        lambda: extract_surface(gp, bounds, 64, narrow_band=False, with_variance=False),
+        3,
+    )
+    t_band = timed(
+        lambda: extract_surface(gp, bounds, 64, narrow_band=True, with_variance=False),
+        7,
+    )
     t_var = timed(lambda: gp.variance(band_mesh.vertices), 3)
     return dense_stats, band_stats, dense_mesh, same, t_dense, t_band, t_var
 
@@ -128,18 +136,26 @@ def main():
     threads = os.environ.get("OPENBLAS_NUM_THREADS")
     print(f"OPENBLAS_NUM_THREADS={threads}")
     print("GP append (one observation) vs full refit")
-    print(f"{'N':>6} {'append [ms]':>12} {'cow append [ms]':>16} "
-          f"{'refit [ms]':>11} {'speedup':>8} {'max |dmean|':>12}")
+    print(
+        f"{'N':>6} {'append [ms]':>12} {'cow append [ms]':>16} "
+        f"{'refit [ms]':>11} {'speedup':>8} {'max |dmean|':>12}"
+    )
     speedups = {}
     for n in (500, 2000, 5000):
         t_app, t_fork, t_refit, err = bench_append(rng, n)
         speedups[n] = t_refit / t_app
-        print(f"{n:>6} {t_app * 1e3:>12.2f} {t_fork * 1e3:>16.2f} "
-              f"{t_refit * 1e3:>11.1f} {speedups[n]:>8.1f} {err:>12.1e}")
-    print("  append = GPImplicitSurface.add of one point (factor row + b);"
-          " cow = after copying a shared buffer;")
-    print("  refit = cho_factor + cho_solve of the N x N matrix G (kernel matrix"
-          " not counted).")
+        print(
+            f"{n:>6} {t_app * 1e3:>12.2f} {t_fork * 1e3:>16.2f} "
+            f"{t_refit * 1e3:>11.1f} {speedups[n]:>8.1f} {err:>12.1e}"
+        )
+    print(
+        "  append = GPImplicitSurface.add of one point (factor row + b);"
+        " cow = after copying a shared buffer;"
+    )
+    print(
+        "  refit = cho_factor + cho_solve of the N x N matrix G (kernel matrix"
+        " not counted)."
+    )
 
     dense_stats, band_stats, mesh, same, t_dense, t_band, t_var = bench_surface(rng)
     y = t_dense / t_band
@@ -147,14 +163,20 @@ def main():
     print(f"{'mode':>12} {'evaluated nodes':>16} {'time [s]':>9}")
     print(f"{'dense':>12} {dense_stats['evaluated_nodes']:>16d} {t_dense:>9.3f}")
     print(f"{'narrow band':>12} {band_stats['evaluated_nodes']:>16d} {t_band:>9.3f}")
-    print(f"  {mesh.vertices.shape[0]} vertices, {mesh.faces.shape[0]} faces; "
-          f"narrow band identical to dense: {same}; "
-          f"{dense_stats['evaluated_nodes'] / band_stats['evaluated_nodes']:.1f}x "
-          f"fewer kernel rows")
-    print(f"  variance at the {mesh.vertices.shape[0]} vertices (either mode): "
-          f"{t_var:.3f} s")
-    print(f"append speedup at N=5000: {speedups[5000]:.1f}  "
-          f"narrow-band speedup at N=2000: {y:.1f}")
+    print(
+        f"  {mesh.vertices.shape[0]} vertices, {mesh.faces.shape[0]} faces; "
+        f"narrow band identical to dense: {same}; "
+        f"{dense_stats['evaluated_nodes'] / band_stats['evaluated_nodes']:.1f}x "
+        f"fewer kernel rows"
+    )
+    print(
+        f"  variance at the {mesh.vertices.shape[0]} vertices (either mode): "
+        f"{t_var:.3f} s"
+    )
+    print(
+        f"append speedup at N=5000: {speedups[5000]:.1f}  "
+        f"narrow-band speedup at N=2000: {y:.1f}"
+    )
 
 
 if __name__ == "__main__":

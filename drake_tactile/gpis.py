@@ -124,8 +124,9 @@ class GPImplicitSurface:
         prior_mean: constant prior mean m (1 = free space).
     """
 
-    def __init__(self, length_scale: float = 0.2, noise_std: float = 0.3,
-                 prior_mean: float = 1.0):
+    def __init__(
+        self, length_scale: float = 0.2, noise_std: float = 0.3, prior_mean: float = 1.0
+    ):
         self._l = _check_positive("length_scale", length_scale)
         self._noise = _check_positive("noise_std", noise_std)
         prior_mean = float(prior_mean)
@@ -171,8 +172,10 @@ class GPImplicitSurface:
         return _readonly(self._buf.values[: self._n].view())
 
     def __repr__(self) -> str:
-        return (f"GPImplicitSurface(n={self._n}, length_scale={self._l}, "
-                f"noise_std={self._noise}, prior_mean={self._m})")
+        return (
+            f"GPImplicitSurface(n={self._n}, length_scale={self._l}, "
+            f"noise_std={self._noise}, prior_mean={self._m})"
+        )
 
     # --------------------------------------------------------------- snapshots
     def copy(self) -> GPImplicitSurface:
@@ -213,8 +216,7 @@ class GPImplicitSurface:
         if v.ndim != 1:
             raise ValueError(f"values must have shape (k,), got {v.shape}")
         if v.shape[0] != p.shape[0]:
-            raise ValueError(
-                f"got {p.shape[0]} points but {v.shape[0]} values")
+            raise ValueError(f"got {p.shape[0]} points but {v.shape[0]} values")
         if not np.isfinite(p).all():
             raise ValueError("points contain NaN or inf")
         if not np.isfinite(v).all():
@@ -225,11 +227,11 @@ class GPImplicitSurface:
         buf = self._writable_buffers(k, p[0])
         n = self._n
         rel = p - buf.origin
-        buf.points[n:n + k] = p
-        buf.values[n:n + k] = v
-        buf.aug[n:n + k, :3] = rel
-        buf.aug[n:n + k, 3] = np.einsum("ij,ij->i", rel, rel) + self._l2
-        buf.aug[n:n + k, 4] = 1.0
+        buf.points[n : n + k] = p
+        buf.values[n : n + k] = v
+        buf.aug[n : n + k, :3] = rel
+        buf.aug[n : n + k, 3] = np.einsum("ij,ij->i", rel, rel) + self._l2
+        buf.aug[n : n + k, 4] = 1.0
         if k < _BLOCK_MIN:
             for j in range(k):
                 self._append_row(buf, n + j)
@@ -273,7 +275,7 @@ class GPImplicitSurface:
         c = dtpsv(i, buf.packed, kappa, lower=0, trans=1)  # L c = kappa
         # Schur complement >= sigma_n^2 in exact arithmetic.
         d = math.sqrt(max(1.0 / self._l + self._s2 - float(c @ c), self._s2))
-        buf.packed[off:off + i] = c
+        buf.packed[off : off + i] = c
         buf.packed[off + i] = d
         buf.z[i] = (resid - float(c @ buf.z[:i])) / d
 
@@ -297,13 +299,16 @@ class GPImplicitSurface:
         for j in range(k):
             off = _packed_offset(n + j)
             if n > 0:
-                buf.packed[off:off + n] = C[:, j]
-            buf.packed[off + n:off + n + j + 1] = L22[j, :j + 1]
+                buf.packed[off : off + n] = C[:, j]
+            buf.packed[off + n : off + n + j + 1] = L22[j, : j + 1]
 
     def _kernel(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """Kernel matrix (7) between centred point sets A (a, 3), B (b, 3)."""
-        d2 = (np.einsum("ij,ij->i", A, A)[:, None] + np.einsum("ij,ij->i", B, B)[None]
-              - 2.0 * (A @ B.T))
+        d2 = (
+            np.einsum("ij,ij->i", A, A)[:, None]
+            + np.einsum("ij,ij->i", B, B)[None]
+            - 2.0 * (A @ B.T)
+        )
         np.maximum(d2, 0.0, out=d2)
         d2 += self._l2
         np.sqrt(d2, out=d2)
@@ -365,8 +370,13 @@ class GPImplicitSurface:
         rel = self._rel(q)
         L = self._square_factor()
         for s, e in self._chunks(q.shape[0]):
-            V = solve_triangular(L, self._kappa(rel[s:e]).T, lower=True,
-                                 check_finite=False, overwrite_b=True)
+            V = solve_triangular(
+                L,
+                self._kappa(rel[s:e]).T,
+                lower=True,
+                check_finite=False,
+                overwrite_b=True,
+            )
             out[s:e] -= np.einsum("ij,ij->j", V, V)
         return np.maximum(out, 0.0, out=out)
 
@@ -422,8 +432,9 @@ class GPImplicitSurface:
         for s, e in self._chunks(q.shape[0], per_point=3):
             K = self._kappa(rel[s:e])
             V = solve_triangular(L, K.T, lower=True, check_finite=False)
-            W = solve_triangular(L, V, lower=True, trans="T", check_finite=False,
-                                 overwrite_b=True)  # (n, c) = G^-1 kappa
+            W = solve_triangular(
+                L, V, lower=True, trans="T", check_finite=False, overwrite_b=True
+            )  # (n, c) = G^-1 kappa
             K *= K * K
             M = W.T * K  # w_i k_i^3, (c, n)
             out[s:e] = 2.0 * (rel[s:e] * M.sum(axis=1)[:, None] - M @ P)
@@ -463,9 +474,12 @@ class GPImplicitSurface:
             s2[:, iu[1], iu[0]] = t5[:, 4:]
             x = rel[s:e]
             # sum_i w_i (x - p_i)(x - p_i)^T with w_i = b_i k_i^5
-            rr = (s0[:, None, None] * (x[:, :, None] * x[:, None, :])
-                  - x[:, :, None] * s1[:, None, :] - s1[:, :, None] * x[:, None, :]
-                  + s2)
+            rr = (
+                s0[:, None, None] * (x[:, :, None] * x[:, None, :])
+                - x[:, :, None] * s1[:, None, :]
+                - s1[:, :, None] * x[:, None, :]
+                + s2
+            )
             out[s:e] = 3.0 * rr - (K3 @ self._b)[:, None, None] * eye
         return out
 
@@ -475,6 +489,6 @@ def _unpack(packed: np.ndarray, n: int) -> np.ndarray:
     L = np.zeros((n, n))
     off = 0
     for i in range(n):
-        L[i, : i + 1] = packed[off:off + i + 1]
+        L[i, : i + 1] = packed[off : off + i + 1]
         off += i + 1
     return L

@@ -26,7 +26,7 @@ CARTESIAN_DAMPING = 100.0
 # Posture regulariser of the IK (the paper's y_ref = q0) [-].
 ARM_POSTURE = 1e-3
 # Palm x axis (the ball's approach axis) pointing straight down.
-POINTING_WEIGHT = 0.3
+POINTING_WEIGHT = 0.05
 JOINT_LIMIT_WEIGHT = 10.0
 
 

@@ -72,7 +72,8 @@ class SurfaceMesh:
             var = np.asarray(var, dtype=np.float64)
             if var.shape != (v.shape[0],):
                 raise ValueError(
-                    f"variance must have shape ({v.shape[0]},), got {var.shape}")
+                    f"variance must have shape ({v.shape[0]},), got {var.shape}"
+                )
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "faces", f)
         object.__setattr__(self, "variance", var)
@@ -144,13 +145,15 @@ def _grid(bounds, resolution) -> tuple[np.ndarray, float, tuple[int, int, int]]:
     if isinstance(resolution, (int, np.integer)):
         if resolution < 2:
             raise ValueError(
-                f"resolution as a node count must be >= 2, got {resolution}")
+                f"resolution as a node count must be >= 2, got {resolution}"
+            )
         h = float(ext.max()) / (int(resolution) - 1)
     else:
         h = float(resolution)
         if not math.isfinite(h) or h <= 0:
             raise ValueError(
-                f"resolution as a spacing must be positive, got {resolution!r}")
+                f"resolution as a spacing must be positive, got {resolution!r}"
+            )
     counts = np.maximum(np.floor(ext / h + 1e-9).astype(int) + 1, 2)
     return lo.copy(), h, tuple(int(c) for c in counts)
 
@@ -186,7 +189,7 @@ def _active_cells(V: np.ndarray, eta: float) -> np.ndarray:
     any_pos = np.zeros((nx - 1, ny - 1, nz - 1), dtype=bool)
     all_pos = np.ones_like(any_pos)
     for i, j, k in _CORNERS:
-        c = pos[i:nx - 1 + i, j:ny - 1 + j, k:nz - 1 + k]
+        c = pos[i : nx - 1 + i, j : ny - 1 + j, k : nz - 1 + k]
         any_pos |= c
         all_pos &= c
     active = any_pos & ~all_pos
@@ -194,7 +197,7 @@ def _active_cells(V: np.ndarray, eta: float) -> np.ndarray:
         cmin = np.full(any_pos.shape, np.inf)
         cmax = np.full(any_pos.shape, -np.inf)
         for i, j, k in _CORNERS:
-            c = V[i:nx - 1 + i, j:ny - 1 + j, k:nz - 1 + k]
+            c = V[i : nx - 1 + i, j : ny - 1 + j, k : nz - 1 + k]
             np.minimum(cmin, c, out=cmin)
             np.maximum(cmax, c, out=cmax)
         near = np.minimum(np.abs(cmin), np.abs(cmax))
@@ -207,7 +210,7 @@ def _cell_corners(active: np.ndarray) -> np.ndarray:
     nx, ny, nz = active.shape
     nodes = np.zeros((nx + 1, ny + 1, nz + 1), dtype=bool)
     for i, j, k in _CORNERS:
-        nodes[i:nx + i, j:ny + j, k:nz + k] |= active
+        nodes[i : nx + i, j : ny + j, k : nz + k] |= active
     return nodes
 
 
@@ -215,8 +218,7 @@ def _narrow_band_volume(gp, lo, h, counts, stats) -> np.ndarray | None:
     """Fine-grid volume whose sign-change cells all have exact GP means."""
     longest = max(counts) - 1
     stride = 1
-    while (2 * stride * h <= _COARSE_SPACING * gp.length_scale
-           and 4 * stride <= longest):
+    while 2 * stride * h <= _COARSE_SPACING * gp.length_scale and 4 * stride <= longest:
         stride *= 2
     strides = []
     while stride >= 1:
@@ -280,9 +282,15 @@ def _refine_vertices(verts: np.ndarray, V: np.ndarray) -> np.ndarray:
     return out
 
 
-def extract_surface(gp, bounds, resolution, *, narrow_band: bool = True,
-                    with_variance: bool = True, stats: dict | None = None
-                    ) -> SurfaceMesh:
+def extract_surface(
+    gp,
+    bounds,
+    resolution,
+    *,
+    narrow_band: bool = True,
+    with_variance: bool = True,
+    stats: dict | None = None,
+) -> SurfaceMesh:
     """Zero level set of the GP mean by marching cubes (section III).
 
     Args:
@@ -304,8 +312,9 @@ def extract_surface(gp, bounds, resolution, *, narrow_band: bool = True,
     if narrow_band:
         V = _narrow_band_volume(gp, lo, h, counts, info)
     else:
-        nodes = np.stack(np.meshgrid(*[np.arange(n) for n in counts], indexing="ij"),
-                         axis=-1).reshape(-1, 3)
+        nodes = np.stack(
+            np.meshgrid(*[np.arange(n) for n in counts], indexing="ij"), axis=-1
+        ).reshape(-1, 3)
         V = gp.mean(lo + h * nodes).reshape(counts)
         info["evaluated_nodes"] = V.size
     if stats is not None:
@@ -318,8 +327,11 @@ def extract_surface(gp, bounds, resolution, *, narrow_band: bool = True,
     verts, faces, _, _ = marching_cubes(V, 0.0, gradient_direction="descent")
     verts = lo + h * _refine_vertices(verts, V)
     faces = faces.astype(np.int64)
-    keep = ((faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2])
-            & (faces[:, 2] != faces[:, 0]))
+    keep = (
+        (faces[:, 0] != faces[:, 1])
+        & (faces[:, 1] != faces[:, 2])
+        & (faces[:, 2] != faces[:, 0])
+    )
     faces = faces[keep]
     variance = gp.variance(verts) if with_variance else None
     return SurfaceMesh(verts, faces, variance)

@@ -42,8 +42,9 @@ def central_difference(f, Q, h=1e-5):
 def data():
     rng = np.random.default_rng(0)
     centre = np.array([0.6, -0.1, 0.7])  # away from the origin on purpose
-    X = np.vstack([sphere_points(rng, 60, 0.15, centre),
-                   sphere_points(rng, 15, 0.3, centre)])
+    X = np.vstack(
+        [sphere_points(rng, 60, 0.15, centre), sphere_points(rng, 15, 0.3, centre)]
+    )
     Y = np.r_[np.zeros(60), np.ones(15)]
     Q = centre + rng.uniform(-0.35, 0.35, (40, 3))
     return X, Y, Q
@@ -68,14 +69,20 @@ def test_mean_and_variance_match_dense_solve(gp, data):
 def test_gradients_match_central_differences(gp, data):
     _, _, Q = data
     g = gp.mean_gradient(Q)
-    np.testing.assert_allclose(g, central_difference(gp.mean, Q), rtol=1e-6,
-                               atol=1e-6 * np.abs(g).max())
+    np.testing.assert_allclose(
+        g, central_difference(gp.mean, Q), rtol=1e-6, atol=1e-6 * np.abs(g).max()
+    )
     gv = gp.variance_gradient(Q)
-    np.testing.assert_allclose(gv, central_difference(gp.variance, Q), rtol=1e-6,
-                               atol=1e-6 * np.abs(gv).max())
+    np.testing.assert_allclose(
+        gv, central_difference(gp.variance, Q), rtol=1e-6, atol=1e-6 * np.abs(gv).max()
+    )
     H = gp.mean_hessian(Q)
-    np.testing.assert_allclose(H, central_difference(gp.mean_gradient, Q), rtol=1e-5,
-                               atol=1e-6 * np.abs(H).max())
+    np.testing.assert_allclose(
+        H,
+        central_difference(gp.mean_gradient, Q),
+        rtol=1e-5,
+        atol=1e-6 * np.abs(H).max(),
+    )
     np.testing.assert_allclose(H, H.transpose(0, 2, 1), atol=1e-10 * np.abs(H).max())
 
 
@@ -121,7 +128,7 @@ def test_multi_point_adds_of_mixed_sizes():
     gp = GPImplicitSurface(0.15, 0.2, 1.0)
     start = 0
     for k in (1, 3, 7, 8, 20, 1, 60, 100):
-        gp.add(X[start:start + k], Y[start:start + k])
+        gp.add(X[start : start + k], Y[start : start + k])
         start += k
     assert gp.num_points == 200
     Q = rng.uniform(-0.3, 0.3, (30, 3))
@@ -153,8 +160,12 @@ def test_empty_model():
     Q = np.array([[0.0, 0, 0], [1.0, 2.0, 3.0]])
     np.testing.assert_array_equal(gp.mean(Q), [0.7, 0.7])
     np.testing.assert_array_equal(gp.variance(Q), [4.0, 4.0])
-    for f, shape in ((gp.mean_gradient, (2, 3)), (gp.variance_gradient, (2, 3)),
-                     (gp.normal, (2, 3)), (gp.mean_hessian, (2, 3, 3))):
+    for f, shape in (
+        (gp.mean_gradient, (2, 3)),
+        (gp.variance_gradient, (2, 3)),
+        (gp.normal, (2, 3)),
+        (gp.mean_hessian, (2, 3, 3)),
+    ):
         out = f(Q)
         assert out.shape == shape and not out.any()
     assert gp.num_points == 0 and gp.points.shape == (0, 3) and gp.values.shape == (0,)
@@ -183,26 +194,35 @@ def test_views_and_hyperparameters_are_read_only(gp):
     assert (gp.length_scale, gp.noise_std, gp.prior_mean) == (L_SCALE, NOISE, PRIOR)
 
 
-@pytest.mark.parametrize("kwargs", [
-    {"length_scale": 0.0}, {"length_scale": -1.0}, {"noise_std": 0.0},
-    {"noise_std": float("nan")}, {"length_scale": float("inf")},
-    {"prior_mean": float("nan")},
-])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"length_scale": 0.0},
+        {"length_scale": -1.0},
+        {"noise_std": 0.0},
+        {"noise_std": float("nan")},
+        {"length_scale": float("inf")},
+        {"prior_mean": float("nan")},
+    ],
+)
 def test_bad_hyperparameters_raise(kwargs):
     with pytest.raises(ValueError):
         GPImplicitSurface(**kwargs)
 
 
-@pytest.mark.parametrize("points, values", [
-    (np.zeros((3, 2)), np.zeros(3)),  # wrong width
-    (np.zeros((3, 3)), np.zeros(2)),  # mismatched counts
-    (np.zeros((3, 3)), np.zeros((3, 1))),  # values not 1-D
-    (np.zeros((2, 3, 3)), np.zeros(2)),  # too many dimensions
-    ([[0.0, np.nan, 0.0]], [0.0]),
-    ([[0.0, np.inf, 0.0]], [0.0]),
-    ([[0.0, 0.0, 0.0]], [np.nan]),
-    (np.zeros(3), np.zeros(2)),
-])
+@pytest.mark.parametrize(
+    "points, values",
+    [
+        (np.zeros((3, 2)), np.zeros(3)),  # wrong width
+        (np.zeros((3, 3)), np.zeros(2)),  # mismatched counts
+        (np.zeros((3, 3)), np.zeros((3, 1))),  # values not 1-D
+        (np.zeros((2, 3, 3)), np.zeros(2)),  # too many dimensions
+        ([[0.0, np.nan, 0.0]], [0.0]),
+        ([[0.0, np.inf, 0.0]], [0.0]),
+        ([[0.0, 0.0, 0.0]], [np.nan]),
+        (np.zeros(3), np.zeros(2)),
+    ],
+)
 def test_bad_observations_raise(points, values):
     gp = GPImplicitSurface()
     with pytest.raises(ValueError):
@@ -210,11 +230,25 @@ def test_bad_observations_raise(points, values):
     assert gp.num_points == 0
 
 
-@pytest.mark.parametrize("Q", [np.zeros((4, 2)), np.zeros(4), np.zeros((2, 3, 3)),
-                               [[0.0, np.nan, 0.0]], [np.inf, 0.0, 0.0]])
+@pytest.mark.parametrize(
+    "Q",
+    [
+        np.zeros((4, 2)),
+        np.zeros(4),
+        np.zeros((2, 3, 3)),
+        [[0.0, np.nan, 0.0]],
+        [np.inf, 0.0, 0.0],
+    ],
+)
 def test_bad_queries_raise(gp, Q):
-    for f in (gp.mean, gp.variance, gp.mean_gradient, gp.normal,
-              gp.variance_gradient, gp.mean_hessian):
+    for f in (
+        gp.mean,
+        gp.variance,
+        gp.mean_gradient,
+        gp.normal,
+        gp.variance_gradient,
+        gp.mean_hessian,
+    ):
         with pytest.raises(ValueError):
             f(Q)
 
@@ -234,8 +268,9 @@ def test_copy_on_write_snapshots():
     assert original._buf is snapshot._buf and original.num_points == 30
     assert snapshot.num_points == 20
     np.testing.assert_array_equal(snapshot.mean(Q), mean_before)
-    np.testing.assert_allclose(snapshot.mean(Q), dense_posterior(X[:20], Y[:20], Q)[0],
-                               rtol=1e-10)
+    np.testing.assert_allclose(
+        snapshot.mean(Q), dense_posterior(X[:20], Y[:20], Q)[0], rtol=1e-10
+    )
 
     # The snapshot appends too: it must copy the buffer, not overwrite row 20.
     idx = np.r_[0:20, 30:40]
@@ -253,12 +288,20 @@ def test_copy_on_write_snapshots():
         snapshot.add(X[i] - 0.01, 0.5)
     np.testing.assert_allclose(
         snapshot.mean(Q),
-        dense_posterior(np.vstack([X[idx], X - 0.01]), np.r_[Y[idx], np.full(40, 0.5)],
-                        Q)[0], rtol=1e-9, atol=1e-9)
+        dense_posterior(
+            np.vstack([X[idx], X - 0.01]), np.r_[Y[idx], np.full(40, 0.5)], Q
+        )[0],
+        rtol=1e-9,
+        atol=1e-9,
+    )
     np.testing.assert_allclose(
         original.mean(Q),
-        dense_posterior(np.vstack([X[:30], X + 0.01]), np.r_[Y[:30], np.ones(40)],
-                        Q)[0], rtol=1e-9, atol=1e-9)
+        dense_posterior(np.vstack([X[:30], X + 0.01]), np.r_[Y[:30], np.ones(40)], Q)[
+            0
+        ],
+        rtol=1e-9,
+        atol=1e-9,
+    )
 
 
 def test_deepcopy_shares_buffers(gp, data):

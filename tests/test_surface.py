@@ -28,8 +28,10 @@ def box_points(rng, n, half):
 def learned(surface_points, rng):
     free = sphere_points(rng, 30, 0.3)
     gp = GPImplicitSurface()
-    gp.add(np.vstack([surface_points, free]),
-           np.r_[np.zeros(len(surface_points)), np.ones(len(free))])
+    gp.add(
+        np.vstack([surface_points, free]),
+        np.r_[np.zeros(len(surface_points)), np.ones(len(free))],
+    )
     return gp
 
 
@@ -92,8 +94,9 @@ def test_no_zero_crossing_gives_empty_mesh(sphere_gp):
     for narrow_band in (True, False):
         assert extract_surface(empty_gp, BOUNDS, 16, narrow_band=narrow_band).is_empty
         # A box inside the sphere: the mean is negative everywhere.
-        inner = extract_surface(sphere_gp, [[-0.05] * 3, [0.05] * 3], 12,
-                                narrow_band=narrow_band)
+        inner = extract_surface(
+            sphere_gp, [[-0.05] * 3, [0.05] * 3], 12, narrow_band=narrow_band
+        )
         assert inner.is_empty and inner.vertices.shape == (0, 3)
     assert math.isnan(uncertainty_measure(SurfaceMesh.empty()))
 
@@ -107,8 +110,9 @@ def test_without_variance(sphere_gp):
 
 def test_uncertainty_measure_is_area_weighted_piecewise_linear_mean():
     # Two triangles: a unit right triangle (area 0.5) and a bigger one (area 2).
-    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0],
-                         [3, 0, 0], [5, 0, 0], [3, 2, 0]], dtype=float)
+    vertices = np.array(
+        [[0, 0, 0], [1, 0, 0], [0, 1, 0], [3, 0, 0], [5, 0, 0], [3, 2, 0]], dtype=float
+    )
     faces = np.array([[0, 1, 2], [3, 4, 5]])
     variance = np.array([1.0, 2.0, 3.0, 0.0, 0.0, 3.0])
     mesh = SurfaceMesh(vertices, faces, variance)
@@ -141,15 +145,18 @@ def test_surface_mesh_helpers():
         SurfaceMesh(tet_v, tet_f, np.zeros(3))
 
 
-@pytest.mark.parametrize("bounds, resolution", [
-    (np.zeros((3, 3)), 10),
-    ([[0, 0, 0], [0, 1, 1]], 10),
-    ([[0, 0, 0], [1, 1, np.nan]], 10),
-    (BOUNDS, 1),
-    (BOUNDS, 0.0),
-    (BOUNDS, -0.1),
-    (BOUNDS, True),
-])
+@pytest.mark.parametrize(
+    "bounds, resolution",
+    [
+        (np.zeros((3, 3)), 10),
+        ([[0, 0, 0], [0, 1, 1]], 10),
+        ([[0, 0, 0], [1, 1, np.nan]], 10),
+        (BOUNDS, 1),
+        (BOUNDS, 0.0),
+        (BOUNDS, -0.1),
+        (BOUNDS, True),
+    ],
+)
 def test_bad_grid_arguments_raise(sphere_gp, bounds, resolution):
     with pytest.raises(ValueError):
         extract_surface(sphere_gp, bounds, resolution)

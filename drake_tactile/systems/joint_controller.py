@@ -133,9 +133,7 @@ class JointPdLimitForceController(LeafSystem):
         kd = self._kd
         if self._spec.cartesian_damping is not None:
             kd = np.diag(kd) + self._spec.cartesian_damping * (J.T @ J)
-        tau = pd_torque(
-            desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f
-        )
+        tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f)
         if self._spec.controller_gravity_compensation:
             tau -= plant.CalcGravityGeneralizedForces(ctx)
         output.SetFromVector(self._B.T @ tau)
