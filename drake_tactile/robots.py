@@ -12,10 +12,26 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.parsing import Parser
+from pydrake.multibody.tree import JacobianWrtVariable
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 CYLINDER_URL = "package://drake_tactile/cylinder_robot/cylinder_robot.sdf"
 CYLINDER_TIP_RADIUS = 0.02
+
+
+def tip_kinematics(plant, context, frame, q) -> tuple[np.ndarray, np.ndarray]:
+    """Sets q in ``context``; returns the frame origin (3,) and J_pos (3, nv).
+
+    The translational Jacobian is with respect to v (= qdot for the robots
+    here), expressed in world: the ``J_pos`` of eqs. (11)-(23).
+    """
+    plant.SetPositions(context, q)
+    world = plant.world_frame()
+    x = plant.CalcPointsPositions(context, frame, np.zeros(3), world).reshape(3)
+    J = plant.CalcJacobianTranslationalVelocity(
+        context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+    )
+    return x, J
 
 
 def make_parser(plant) -> Parser:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_tactile.control.joint_pd import (
@@ -16,7 +15,7 @@ from drake_tactile.control.limit_force import (
     limit_force_torque,
     limit_force_update,
 )
-from drake_tactile.robots import RobotSpec
+from drake_tactile.robots import RobotSpec, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
 
 
@@ -65,7 +64,6 @@ class JointPdLimitForceController(LeafSystem):
         self._nq = plant.num_positions()
         self._nv = plant.num_velocities()
         self._tip_frame = spec.tip_body.body_frame()
-        self._world = plant.world_frame()
         # Actuation u maps to generalized forces by B; B is a selection matrix.
         self._B = plant.MakeActuationMatrix()
         self._kp = np.asarray(spec.kp, dtype=float)
@@ -116,15 +114,7 @@ class JointPdLimitForceController(LeafSystem):
         desired = self._desired_state.Eval(context)
         q, v = state[: self._nq], state[self._nq :]
         plant, ctx = self._plant, self._plant_context
-        plant.SetPositions(ctx, q)
-        J = plant.CalcJacobianTranslationalVelocity(
-            ctx,
-            JacobianWrtVariable.kV,
-            self._tip_frame,
-            np.zeros(3),
-            self._world,
-            self._world,
-        )
+        _, J = tip_kinematics(plant, ctx, self._tip_frame, q)
         p = contact_compliance_direction(J, self._surface_normal.Eval(context))
         kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
         s = context.get_discrete_state(self._force_state).get_value()

@@ -18,7 +18,7 @@ from drake_tactile.control.tasks import (
     projected_reference,
     tangent_position_task,
 )
-from drake_tactile.robots import RobotSpec
+from drake_tactile.robots import RobotSpec, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
 
 
@@ -103,20 +103,7 @@ class TaskSpaceController(LeafSystem):
         self.DeclareStateOutputPort("surface_normal", self._normal)
 
     def _kinematics(self, q):
-        plant, ctx = self._plant, self._plant_context
-        plant.SetPositions(ctx, q)
-        x = plant.CalcPointsPositions(
-            ctx, self._tip_frame, np.zeros(3), self._world
-        ).reshape(3)
-        J = plant.CalcJacobianTranslationalVelocity(
-            ctx,
-            JacobianWrtVariable.kV,
-            self._tip_frame,
-            np.zeros(3),
-            self._world,
-            self._world,
-        )
-        return x, J
+        return tip_kinematics(self._plant, self._plant_context, self._tip_frame, q)
 
     def _update(self, context, discrete_state):
         spec, c = self._spec, self._config
