@@ -112,7 +112,7 @@ def run(
         lower = np.asarray(scenario.gp.workspace_lower, dtype=float)
         upper = np.asarray(scenario.gp.workspace_upper, dtype=float)
         centre, size = 0.5 * (lower + upper), float(np.max(upper - lower))
-        meshcat.SetCameraPose(centre + size * np.array([0.9, -1.2, 0.8]), centre)
+        meshcat.SetCameraPose(centre + size * np.array([0.55, -0.8, 0.55]), centre)
         meshcat.StartRecording(set_visualizations_while_recording=True)
     simulator.Initialize()
 
