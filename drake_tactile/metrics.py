@@ -189,29 +189,43 @@ def true_normal(obj, points, step: float = 1e-5) -> np.ndarray:
     return g / np.where(norm > 0, norm, 1.0)
 
 
-def surface_path_length(obj, start, goal, *, resolution: float = 0.002) -> float:
+def surface_path_length(
+    obj, start, goal, *, resolution: float = 0.003, rings: int = 2
+) -> float:
     """Shortest path length on the true surface between two points [m].
 
-    Dijkstra over the edges of a fine tessellation of the object (its
-    ``triangle_mesh``, split to edges no longer than ``resolution``) between
-    the vertices nearest the two points' closest surface points. A path
-    along mesh edges overestimates the geodesic by a few percent at most
-    (a zig-zag across triangles); the support face is part of the surface.
+    Dijkstra on a fine tessellation of the object (its ``triangle_mesh``,
+    split to edges no longer than ``resolution``), between the vertices
+    nearest the two points' closest surface points. Each vertex is joined to
+    every vertex within ``rings`` edge rings by a straight chord, so the path
+    is not confined to the mesh edges' directions (a pure edge path
+    overestimated a quarter great circle of a 15 cm sphere by 10 %; with two
+    rings the error was 0.1 %, the chords running just inside the surface).
+    The support face is part of the surface.
     """
-    from scipy.sparse import coo_matrix
+    from scipy.sparse import coo_matrix, identity
     from scipy.sparse.csgraph import dijkstra
     from scipy.spatial import cKDTree
 
     V, F = obj.triangle_mesh()
     V, F = _split_long_edges(np.asarray(V, float), np.asarray(F, int), resolution)
     E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    E = np.unique(np.sort(E, axis=1), axis=0)
-    w = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
-    graph = coo_matrix((w, (E[:, 0], E[:, 1])), shape=(len(V), len(V))).tocsr()
+    n = len(V)
+    ones = np.ones(len(E))
+    ring = coo_matrix((ones, (E[:, 0], E[:, 1])), shape=(n, n)).tocsr()
+    ring = ((ring + ring.T) > 0).astype(np.int8)
+    reach = identity(n, dtype=np.int8, format="csr") + ring
+    near = reach
+    for _ in range(rings - 1):
+        near = ((near @ reach) > 0).astype(np.int8)
+    near = near.tocoo()
+    keep = near.row < near.col
+    i, j = near.row[keep], near.col[keep]
+    w = np.linalg.norm(V[i] - V[j], axis=1)
+    graph = coo_matrix((w, (i, j)), shape=(n, n)).tocsr()
     ends = obj.closest_point(np.array([start, goal], dtype=float))
-    _, (i, j) = cKDTree(V).query(ends)
-    d = dijkstra(graph, directed=False, indices=int(i))[int(j)]
-    return float(d)
+    _, (a, b) = cKDTree(V).query(ends)
+    return float(dijkstra(graph, directed=False, indices=int(a))[int(b)])
 
 
 def _split_long_edges(V, F, max_edge: float, max_rounds: int = 12):

@@ -1,0 +1,38 @@
+"""run.py's normal-finding summary: travel, shortest true path, angle error."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_tactile.metrics import surface_path_length, true_normal
+from drake_tactile.objects import make_object
+from drake_tactile.run import _normal_goals
+from drake_tactile.scenario import load_scenario
+
+
+def test_normal_goals_on_a_sphere_against_closed_forms():
+    scenario = load_scenario("pr2_bowl_normal_finding")
+    scenario.strategy.desired_normals = [[0.0, -1.0, 0.0], [0.0, 1.0, 0.1]]
+    sphere = make_object("sphere", radius=0.15)
+    start = np.array([-0.15, 0.0, 0.0])
+    goal_1 = np.array([0.0, -0.15, 0.0])  # a quarter great circle away
+    marks = [(0.5, start, 3.0), (0.9, goal_1, 12.0)]
+    goals = _normal_goals(scenario, sphere, marks, total_travel=1.4)
+    first, second = goals
+    assert first["found"] and not second["found"]
+    assert first["travel_m"] == pytest.approx(0.4)
+    assert first["shortest_path_m"] == pytest.approx(math.pi / 2 * 0.15, rel=0.01)
+    assert first["angle_error_deg"] == pytest.approx(0.0, abs=1e-3)
+    assert first["found_time_s"] == 12.0
+    # The unfinished goal reports the travel since it became active.
+    assert second["travel_m"] == pytest.approx(0.5)
+    assert second["shortest_path_m"] is None and second["angle_error_deg"] is None
+
+
+def test_true_normal_and_surface_path_on_a_box():
+    box = make_object("box")
+    np.testing.assert_allclose(true_normal(box, [[0.3, 0.0, 0.01]])[0], [1, 0, 0])
+    # Around one edge: from the +x face centre to the top face centre.
+    d = surface_path_length(box, [0.25, 0.0, 0.0], [0.0, 0.0, 0.125], resolution=0.005)
+    assert d == pytest.approx(0.125 + 0.25, rel=0.01)
