@@ -28,6 +28,17 @@ ARM_POSTURE = 1e-3
 # Palm x axis (the ball's approach axis) pointing straight down.
 POINTING_WEIGHT = 0.05
 JOINT_LIMIT_WEIGHT = 10.0
+# Joint-limit band [rad]: the limit task starts pulling this far inside
+# (0.25 slowed the greedy run to 2.1 m in 160 s).
+JOINT_LIMIT_MARGIN = 0.05
+# Tip-height limit task (robot.min_tip_height): weight and band [m].
+# Measured on pr2_bowl_greedy (3 m, compliance gamma 1, one run each):
+# weight 100 gave 673 points and final U 0.07 against 501 / 0.16 with the
+# RobotSpec default 10; a 2 cm band got the ball stuck inside the bowl.
+# (At gamma 1 the ball still sank ~3.7 cm through the band at either
+# weight; the scenarios' compliance 0.8 is what keeps it up.)
+HEIGHT_LIMIT_WEIGHT = 100.0
+HEIGHT_LIMIT_MARGIN = 0.01
 
 
 def add_robot(plant, scenario) -> pr2.Pr2Handles:
@@ -80,8 +91,10 @@ def robot_spec(plant, scenario, handles: pr2.Pr2Handles) -> RobotSpec:
             damping=POINTING_WEIGHT,
         ),
         joint_limit_weight=JOINT_LIMIT_WEIGHT,
-        joint_limit_margin=0.05,
+        joint_limit_margin=JOINT_LIMIT_MARGIN,
         min_tip_height=scenario.robot.min_tip_height,
+        height_limit_weight=HEIGHT_LIMIT_WEIGHT,
+        height_limit_margin=HEIGHT_LIMIT_MARGIN,
         cartesian_damping=CARTESIAN_DAMPING,
     )
 

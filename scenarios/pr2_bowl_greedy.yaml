@@ -28,9 +28,30 @@ strategy:
   alpha: 0.04
   z_limit: 0.56
   z_penalty: 100.0
+controller:
+  # Blend the measured contact-force direction into the task normal: the GP
+  # normal near the thin rim is poor. Measured (3 m): with 0.5 and the
+  # shorter step the ball stayed on the outer wall (without: it climbed
+  # over the rim to the inner floor, max force 38 N, contact 85 %).
+  measured_normal_weight: 0.5
+  # Shorter sideways reference step (16): ~3 cm/s sliding instead of ~4-6;
+  # contact 94 %, p99 force 3.4 N (0.015 crawled at 0.8 cm/s).
+  max_step: 0.02
+  # Compliance weight gamma of (22) below 1: the arm keeps 20 % of its
+  # stiffness along p = J^T n. With gamma = 1 the flaring outer wall (normal
+  # 20-35 deg below horizontal) pushed the fully compliant ball down the
+  # wall through the height band onto the table (9.8 N at 1.2 s); with 0.8
+  # (greedy, 150 s): max 6.5 N, contact 97 %, ball kept on the outer wall.
+  compliance: 0.8
 gp:
-  workspace_lower: [0.30, -0.44, 0.50]
-  workspace_upper: [0.80, 0.06, 0.72]
+  # Surface extraction box: the reachable region above the range
+  # restriction (2 cm below z_limit) around the bowl's placement. With no
+  # free-space points beside the wall (the ball stays in contact) the GP
+  # zero level set bulges out to the box faces; the larger box
+  # [0.30,-0.44,0.50]-[0.80,0.06,0.72] gave U 0.40 / Hausdorff 0.21 on the
+  # same data where this one gives 0.16 / 0.15.
+  workspace_lower: [0.35, -0.39, 0.54]
+  workspace_upper: [0.75, 0.01, 0.68]
   surface_resolution: 0.01
   surface_period: 2.0
 stop:

@@ -27,9 +27,18 @@ strategy:
   alpha: 0.04
   z_limit: 0.56
   z_penalty: 100.0
+controller:
+  # Blend the measured contact-force direction into the task normal (the
+  # GP normal near the thin rim is poor); with it the arm kept moving
+  # (2.9 m in 90 s; the lead's runs without it: 0.6-0.9 m, stuck at the
+  # near rim).
+  measured_normal_weight: 0.5
+  # (compliance 0.8, which helps the greedy run, made this one worse: goal 1
+  # after 2.9 m with a 77 deg error, 27 N peak; kept at gamma = 1.)
 gp:
-  workspace_lower: [0.30, -0.44, 0.50]
-  workspace_upper: [0.80, 0.06, 0.72]
+  # As in pr2_bowl_greedy: the reachable region above z_limit - 2 cm.
+  workspace_lower: [0.35, -0.39, 0.54]
+  workspace_upper: [0.75, 0.01, 0.68]
   surface_resolution: 0.01
   surface_period: 2.0
 stop:
