@@ -80,13 +80,13 @@ def _explore(args) -> int:
     record = run(scenario, out, meshcat=meshcat, progress=not args.quiet)
     s = record["summary"]
 
-    def fmt(value, spec):
-        return format(value, spec) if value is not None else "n/a"
+    def fmt(value, spec, unit=""):
+        return format(value, spec) + unit if value is not None else "n/a"
 
     print(
         f"Done ({s['stop_reason']}): travel {s['travel_m']:.2f} m, "
         f"{s['n_points']} points, U {fmt(s['final_uncertainty'], '.4f')}, "
-        f"Hausdorff {fmt(s['final_hausdorff_m'], '.3f')} m, "
+        f"Hausdorff {fmt(s['final_hausdorff_m'], '.3f', ' m')}, "
         f"contact {100 * s['contact_fraction']:.0f} %, "
         f"max force {s['max_contact_force_n']:.2f} N, "
         f"real-time factor {s['realtime_factor']:.2f}"
