@@ -43,6 +43,11 @@ controller:
   # wall through the height band onto the table (9.8 N at 1.2 s); with 0.8
   # (greedy, 150 s): max 6.5 N, contact 97 %, ball kept on the outer wall.
   compliance: 0.8
+  # Proportional part of the limit-force law, twice the default: the arm is
+  # heavier than the cylinder robot. Measured (3 m, one run): max force
+  # 6.5 -> 4.6 N, contact 97 -> 95 %, final U 0.096 -> 0.017, Hausdorff
+  # above z_limit 13.8 -> 11.1 cm, 764 -> 501 points.
+  limit_force_proportional_gain: 40.0
 gp:
   # Surface extraction box: the reachable region above the range
   # restriction (2 cm below z_limit) around the bowl's placement. With no
