@@ -82,10 +82,6 @@ class _Progress:
             sys.stderr.write("\n")
 
 
-def _metrics_z_min(scenario: Scenario):
-    return scenario.strategy.z_limit
-
-
 def run(
     scenario: Scenario,
     out_dir: str | Path,
@@ -103,10 +99,20 @@ def run(
     diagram = build_exploration_diagram(scenario, meshcat, scene_dir=out / "scene")
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    diagram_context = context
 
     def port(name):
-        return diagram.GetOutputPort(name).Eval(diagram_context)
+        return diagram.GetOutputPort(name).Eval(context)
+
+    def score(mesh, **density):
+        """Surface error against the true object (the bowl: above z_limit)."""
+        return surface_error(
+            mesh,
+            obj,
+            ignore_support=True,
+            z_min=scenario.strategy.z_limit,
+            seed=scenario.seed,
+            **density,
+        )
 
     if meshcat is not None:
         lower = np.asarray(scenario.gp.workspace_lower, dtype=float)
@@ -132,7 +138,6 @@ def run(
         k += 1
         t_next = k * period + 0.5 * scenario.time_step
         if t_next > stop.max_sim_time + 1e-9:
-            reason = "time budget"
             break
         start = time.perf_counter()
         simulator.AdvanceTo(t_next)
@@ -146,14 +151,7 @@ def run(
             mesh = port("surface_mesh")
             if not mesh.is_empty:
                 start = time.perf_counter()
-                errors = surface_error(
-                    mesh,
-                    obj,
-                    ignore_support=True,
-                    z_min=_metrics_z_min(scenario),
-                    samples_per_m2=LOOP_SAMPLES_PER_M2,
-                    seed=scenario.seed,
-                )
+                errors = score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
                 metric_wall += time.perf_counter() - start
         force = port("contact_force")
         travel = float(port("travel")[0])
@@ -193,17 +191,7 @@ def run(
         else SurfaceMesh.empty()
     )
     final_u = uncertainty_measure(final_mesh) if not final_mesh.is_empty else None
-    final_errors = (
-        surface_error(
-            final_mesh,
-            obj,
-            ignore_support=True,
-            z_min=_metrics_z_min(scenario),
-            seed=scenario.seed,
-        )
-        if not final_mesh.is_empty
-        else None
-    )
+    final_errors = score(final_mesh) if not final_mesh.is_empty else None
     first_contact = _finite_or_none(port("first_contact_time")[0])
     after = [
         s for s in samples if first_contact is not None and s.time_s >= first_contact
@@ -214,7 +202,7 @@ def run(
         "sim_time_s": float(context.get_time()),
         "n_points": int(gp.num_points),
         "n_surface_points": int(np.sum(np.asarray(gp.values) == 0.0)),
-        "final_uncertainty": _finite_or_none(final_u) if final_u is not None else None,
+        "final_uncertainty": None if final_u is None else _finite_or_none(final_u),
         "final_hausdorff_m": (
             _finite_or_none(final_errors.hausdorff) if final_errors else None
         ),

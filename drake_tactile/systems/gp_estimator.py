@@ -61,8 +61,6 @@ class GpSurfaceEstimator(LeafSystem):
         self._surface = self.DeclareAbstractState(
             AbstractValue.Make((SurfaceMesh.empty(), float("nan"), 0))
         )
-        # [num_points, number of on-surface points]
-        self._counts = self.DeclareDiscreteState(2)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             config.update_period, 0.0, self._add_observation
         )
@@ -70,21 +68,22 @@ class GpSurfaceEstimator(LeafSystem):
             config.surface_period, config.surface_period, self._extract
         )
         self.DeclareStateOutputPort("gp_model", self._model)
+        model_ticket = {self.abstract_state_ticket(self._model)}
         self.DeclareVectorOutputPort(
             "num_points",
             1,
             lambda context, out: out.SetAtIndex(
-                0, context.get_discrete_state(self._counts).GetAtIndex(0)
+                0, self._model_value(context).num_points
             ),
-            prerequisites_of_calc={self.discrete_state_ticket(self._counts)},
+            prerequisites_of_calc=model_ticket,
         )
         self.DeclareVectorOutputPort(
             "has_surface",
             1,
             lambda context, out: out.SetAtIndex(
-                0, float(context.get_discrete_state(self._counts).GetAtIndex(1) > 0)
+                0, float(self._has_surface(self._model_value(context)))
             ),
-            prerequisites_of_calc={self.discrete_state_ticket(self._counts)},
+            prerequisites_of_calc=model_ticket,
         )
         self.DeclareAbstractOutputPort(
             "surface_mesh",
@@ -105,6 +104,14 @@ class GpSurfaceEstimator(LeafSystem):
             prerequisites_of_calc={self.abstract_state_ticket(self._surface)},
         )
 
+    def _model_value(self, context) -> GPImplicitSurface:
+        return context.get_abstract_state(self._model).get_value()
+
+    @staticmethod
+    def _has_surface(model: GPImplicitSurface) -> bool:
+        """Whether any on-surface point has been observed."""
+        return bool(np.any(np.asarray(model.values) == ON_SURFACE))
+
     def _surface_value(self, context):
         return context.get_abstract_state(self._surface).get_value()
 
@@ -115,19 +122,15 @@ class GpSurfaceEstimator(LeafSystem):
             point, target = self._tip_position.Eval(context), FREE_SPACE
         if not np.all(np.isfinite(point)):
             raise ValueError(f"non-finite tactile observation {point}")
-        model = context.get_abstract_state(self._model).get_value().copy()
+        model = self._model_value(context).copy()
         model.add(np.reshape(point, (1, 3)), np.array([target]))
         state.get_mutable_abstract_state(self._model).set_value(model)
-        counts = context.get_discrete_state(self._counts).get_value().copy()
-        counts[0] += 1
-        counts[1] += target == ON_SURFACE
-        state.get_mutable_discrete_state(self._counts).set_value(counts)
         return EventStatus.Succeeded()
 
     def _extract(self, context, state):
-        if context.get_discrete_state(self._counts).GetAtIndex(1) == 0:
+        model = self._model_value(context)
+        if not self._has_surface(model):
             return EventStatus.DidNothing()
-        model = context.get_abstract_state(self._model).get_value()
         mesh = extract_surface(
             model, self._bounds, float(self._config.surface_resolution)
         )
