@@ -33,12 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_tactile.gpis import GPImplicitSurface
-from drake_tactile.metrics import surface_error
 from drake_tactile.probing import run_point_probing
 from drake_tactile.scenario import ObjectConfig, load_scenario, validate_scenario
 from drake_tactile.scene import scenario_object
-from drake_tactile.surface import extract_surface
 
 __all__ = ["LIFT_COST", "PROBING_MARGIN", "PROBING_METRIC_EVALS", "compare"]
 
@@ -103,35 +100,19 @@ def _probing_curve(obj, scenario, mode: str, n_probes: int, seed: int) -> dict:
         resolution=resolution,
         start=scenario.robot.initial_tip_position,
         lift_cost=LIFT_COST,
-        metrics=False,
+        metrics_every=max(1, math.ceil(n_probes / PROBING_METRIC_EVALS)),
+        samples_per_m2=METRIC_SAMPLES_PER_M2,
+        z_min=scenario.strategy.z_limit,
     )
     n = len(result)
-    errors = {key: [None] * n for key in _CURVE_KEYS[1:]}
-    if n:
-        evaluate = np.unique(
-            np.round(np.linspace(0, n - 1, min(n, PROBING_METRIC_EVALS))).astype(int)
+    errors = {
+        key: [_finite_or_none(v) for v in getattr(result, field)]
+        for key, field in (
+            ("hausdorff_m", "hausdorff"),
+            ("p95_m", "p95"),
+            ("mean_distance_m", "mean"),
         )
-        points = np.asarray(result.gp.points)
-        values = np.asarray(result.gp.values)
-        for k in evaluate:
-            # The GP after probe k holds the first n_points[k] data points.
-            m = int(result.n_points[k])
-            gp = GPImplicitSurface(**gp_params)
-            gp.add(points[:m], values[:m])
-            mesh = extract_surface(gp, bounds, resolution, with_variance=False)
-            if mesh.is_empty:
-                continue
-            err = surface_error(
-                mesh,
-                obj,
-                ignore_support=True,
-                z_min=scenario.strategy.z_limit,
-                samples_per_m2=METRIC_SAMPLES_PER_M2,
-                seed=seed,
-            )
-            errors["hausdorff_m"][k] = _finite_or_none(err.hausdorff)
-            errors["p95_m"][k] = _finite_or_none(err.p95)
-            errors["mean_distance_m"][k] = _finite_or_none(err.mean)
+    }
     return {
         "kind": "point_probing",
         "label": LABELS[mode],

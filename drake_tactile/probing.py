@@ -139,6 +139,9 @@ def run_point_probing(
     lift_cost: float = 0.2,
     eval_every: int = 1,
     metrics: bool = True,
+    metrics_every: int | None = None,
+    samples_per_m2: float | None = None,
+    z_min: float | None = None,
     free_offset: float = 0.03,
     narrow_band: bool = True,
 ) -> ProbingResult:
@@ -163,6 +166,11 @@ def run_point_probing(
         eval_every: evaluate U and the surface error every this many probes
             (and after the last one).
         metrics: also evaluate ``metrics.surface_error`` (Hausdorff etc.).
+        metrics_every: evaluate the surface error only every this many probes
+            (and after the last one); a multiple of ``eval_every`` is natural.
+            Defaults to ``eval_every``.
+        samples_per_m2: surface-error sampling density (the metrics module's
+            default when None); z_min: score only above this height.
         free_offset: distance of the free-space point from the touch [m].
         narrow_band: passed to ``extract_surface``.
 
@@ -177,6 +185,10 @@ def run_point_probing(
     eval_every = int(eval_every)
     if eval_every < 1:
         raise ValueError(f"eval_every must be >= 1, got {eval_every}")
+    metrics_every = eval_every if metrics_every is None else int(metrics_every)
+    if metrics_every < 1:
+        raise ValueError(f"metrics_every must be >= 1, got {metrics_every}")
+    density = {} if samples_per_m2 is None else {"samples_per_m2": samples_per_m2}
     if not np.isfinite(lift_cost) or lift_cost < 0.0:
         raise ValueError(f"lift_cost must be finite and >= 0, got {lift_cost}")
     back = None
@@ -247,8 +259,16 @@ def run_point_probing(
             )
             if not mesh.is_empty:
                 uncertainty[k] = float(uncertainty_measure(mesh))
-                if surface_error is not None:
-                    err = surface_error(mesh, obj, ignore_support=True, seed=seed)
+                due = (k + 1) % metrics_every == 0 or k == n_probes - 1
+                if surface_error is not None and due:
+                    err = surface_error(
+                        mesh,
+                        obj,
+                        ignore_support=True,
+                        z_min=z_min,
+                        seed=seed,
+                        **density,
+                    )
                     hausdorff[k] = float(err.hausdorff)
                     p95[k] = float(err.p95)
                     mean[k] = float(err.mean)
