@@ -22,7 +22,7 @@ import os
 import sys
 from pathlib import Path
 
-DEMO_SCENARIO = "box_greedy"
+DEMO_SCENARIO = "pr2_bowl_greedy"
 _SHAPES = ("box", "sphere", "cylinder", "ellipsoid", "salad_bowl")
 
 

@@ -154,3 +154,34 @@ def test_apps_print_their_docstring_as_help():
         proc = _app(ROOT / "apps" / script, "--help", timeout=60)
         assert proc.returncode == 0
         assert "Usage:" in proc.stdout and "--out" in proc.stdout
+
+
+def test_demo_runs_the_pr2_bowl_flagship(tmp_path):
+    """`make demo` runs `drake-tactile demo`: the PR2 salad-bowl exploration."""
+    out = tmp_path / "demo"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "drake_tactile.cli",
+            "demo",
+            "--no-meshcat",
+            "--quiet",
+            "--sim-time",
+            "4",
+            "--out",
+            str(out),
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads((out / "run.json").read_text())
+    assert record["scenario"]["name"] == "pr2_bowl_greedy"
+    assert record["scenario"]["robot"]["kind"] == "pr2"
+    assert record["summary"]["stop_reason"] == "time budget"
+    assert str(out.resolve()) in proc.stdout
