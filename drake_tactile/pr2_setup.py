@@ -93,6 +93,7 @@ def robot_spec(plant, scenario, handles: pr2.Pr2Handles) -> RobotSpec:
         joint_limit_weight=JOINT_LIMIT_WEIGHT,
         joint_limit_margin=JOINT_LIMIT_MARGIN,
         min_tip_height=scenario.robot.min_tip_height,
+        max_tip_height=scenario.robot.max_tip_height,
         height_limit_weight=HEIGHT_LIMIT_WEIGHT,
         height_limit_margin=HEIGHT_LIMIT_MARGIN,
         cartesian_damping=CARTESIAN_DAMPING,

@@ -86,6 +86,7 @@ class RobotSpec:
     cartesian_damping: float | None = None
     # Workspace limit task on the tip height (None = off), margin [m], weight.
     min_tip_height: float | None = None
+    max_tip_height: float | None = None
     height_limit_margin: float = 0.01
     height_limit_weight: float = 10.0
 
@@ -138,4 +139,5 @@ def cylinder_robot_spec(plant, scenario, handles) -> RobotSpec:
             follow_normal=True,
         ),
         min_tip_height=scenario.robot.min_tip_height,
+        max_tip_height=scenario.robot.max_tip_height,
     )

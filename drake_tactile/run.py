@@ -129,9 +129,11 @@ def run(
     sim_wall = 0.0
     metric_wall = 0.0
     last_version = 0
-    # Normal finding: (travel, contact point, time) where each goal began / ended.
-    goal_marks: list[tuple[float, np.ndarray, float]] = []
+    # Normal finding: (travel, contact point, time, acquisition) where each
+    # goal began / ended; at an end the acquisition is the found goal's a.
+    goal_marks: list[tuple[float, np.ndarray, float, float | None]] = []
     last_goal = 0
+    finding = scenario.strategy.acquisition == "normal_finding"
     reason = "time budget"
     k = 0
     while True:
@@ -169,17 +171,21 @@ def run(
             goal_index=int(port("goal_index")[0]),
         )
         samples.append(sample)
+        mark = (travel, np.array(port("contact_point")), sample.time_s)
         if not goal_marks and sample.in_contact:
-            goal_marks.append((travel, np.array(port("contact_point")), sample.time_s))
+            goal_marks.append((*mark, None))
         if sample.goal_index != last_goal:
             last_goal = sample.goal_index
-            goal_marks.append((travel, np.array(port("contact_point")), sample.time_s))
+            goal_marks.append((*mark, sample.acquisition))
         bar.update(travel, sample.time_s, sample.n_points, u)
         if travel >= stop.max_travel:
             reason = "travel budget"
             break
         if u is not None and u < stop.min_uncertainty:
             reason = "uncertainty threshold"
+            break
+        if finding and sample.goal_index >= len(scenario.strategy.desired_normals):
+            reason = "all normals found"
             break
     bar.close()
 
@@ -223,7 +229,7 @@ def run(
         if sim_wall > 0
         else 0.0,
     }
-    if scenario.strategy.acquisition == "normal_finding":
+    if finding:
         summary["normal_goals"] = _normal_goals(
             scenario, obj, goal_marks, summary["travel_m"]
         )
@@ -241,8 +247,10 @@ def _normal_goals(scenario, obj, marks, total_travel) -> list[dict]:
 
     Goal k starts where goal k-1 was declared found (goal 0 at the first
     contact) and ends where the strategy declared it found. The shortest
-    path is measured on the true surface between those contact points; the
-    angle is between n_d and the true surface normal at the goal point.
+    path is measured on the true surface between those contact points;
+    ``angle_error_deg`` is the angle between n_d and the true surface normal
+    at the goal point, ``estimated_angle_deg`` the angle between n_d and the
+    GP normal there when the goal was declared (arccos of the acquisition).
     """
     goals = []
     for k, n_d in enumerate(scenario.strategy.desired_normals):
@@ -254,11 +262,12 @@ def _normal_goals(scenario, obj, marks, total_travel) -> list[dict]:
             "travel_m": None,
             "shortest_path_m": None,
             "angle_error_deg": None,
+            "estimated_angle_deg": None,
         }
         if k < len(marks):
-            start_travel, start_point, _ = marks[k]
+            start_travel, start_point, _, _ = marks[k]
             if k + 1 < len(marks):
-                end_travel, end_point, end_time = marks[k + 1]
+                end_travel, end_point, end_time, value = marks[k + 1]
                 normal = true_normal(obj, end_point)[0]
                 cosine = float(np.clip(normal @ n_d / np.linalg.norm(n_d), -1, 1))
                 entry.update(
@@ -266,6 +275,9 @@ def _normal_goals(scenario, obj, marks, total_travel) -> list[dict]:
                     travel_m=end_travel - start_travel,
                     shortest_path_m=surface_path_length(obj, start_point, end_point),
                     angle_error_deg=float(np.degrees(np.arccos(cosine))),
+                    estimated_angle_deg=None
+                    if value is None
+                    else float(np.degrees(np.arccos(np.clip(value, -1.0, 1.0)))),
                 )
             else:
                 entry["travel_m"] = total_travel - start_travel

@@ -67,6 +67,8 @@ class RobotConfig:
     approach_direction: list[float] = dc.field(default_factory=lambda: [0.0, 1.0, 0.0])
     # Workspace limit task: keep the tip centre above this height [m]; None = off.
     min_tip_height: float | None = None
+    # ... and below this height [m] (keeps a probe from rolling over an edge).
+    max_tip_height: float | None = None
     # PR2 only: torso lift joint position [m].
     torso_height: float = 0.10
     # PR2 only: base_footprint position in world [m] and yaw [rad].
@@ -172,6 +174,9 @@ class ControllerConfig:
     limit_force_decay_time: float = 0.2
     # Proportional part of the limit-force law [-] (N of pull per N of excess).
     limit_force_proportional_gain: float = 20.0
+    # Time constant of a first-order low-pass on the force the limit-force
+    # law reads [s]; 0 = the raw reading (see docs/controller.md).
+    limit_force_filter_time: float = 0.0
     # IK / task-space controller period [s] (the paper: 100 Hz).
     period: float = 0.01
 
@@ -287,6 +292,17 @@ def validate_scenario(s: Scenario) -> None:
     _check(
         math.hypot(*s.robot.approach_direction) > 0,
         "robot.approach_direction must be nonzero",
+    )
+    lo, hi = s.robot.min_tip_height, s.robot.max_tip_height
+    for value, key in ((lo, "min_tip_height"), (hi, "max_tip_height")):
+        _check(
+            value is None or math.isfinite(value),
+            f"robot.{key} must be finite, got {value}",
+        )
+    _check(
+        lo is None or hi is None or hi - lo > 0.02,
+        f"robot.max_tip_height {hi} must exceed min_tip_height {lo} by more "
+        "than the limit task's two 1 cm bands",
     )
     _finite_vector(s.gp.workspace_lower, 3, "gp.workspace_lower")
     _finite_vector(s.gp.workspace_upper, 3, "gp.workspace_upper")

@@ -13,8 +13,13 @@ robot:
   torso_height: 0.10
   initial_tip_position: [0.36, -0.19, 0.585]
   approach_direction: [1.0, 0.0, 0.0]
-  # Workspace limit task: the ball centre stays above the lower wall band.
+  # Workspace limit task: the ball centre stays above the lower wall band
+  # and below the rim top (0.61 m). Without the upper limit the steepest
+  # ascent of (30) led over the rim into the bowl (the inner wall's normals
+  # point the other way) and the ball stalled on the inner floor against
+  # the lower limit; 0.605 or 0.60 squeezed the ball into a 1 cm band.
   min_tip_height: 0.575
+  max_tip_height: 0.615
 sensor:
   mode: wrist_force
   force_threshold: 1.0
@@ -22,19 +27,32 @@ strategy:
   kind: greedy
   acquisition: normal_finding
   desired_normals: [[0.0, -1.0, 0.1], [0.0, 1.0, 0.1]]
-  converged_value: 0.95
+  # cos(10 deg): found when the GP normal stays within 10 deg of n_d for 1 s.
+  converged_value: 0.985
   converged_time: 1.0
   alpha: 0.04
   z_limit: 0.56
   z_penalty: 100.0
 controller:
   # Blend the measured contact-force direction into the task normal (the
-  # GP normal near the thin rim is poor); with it the arm kept moving
-  # (2.9 m in 90 s; the lead's runs without it: 0.6-0.9 m, stuck at the
-  # near rim).
+  # GP normal near the thin rim is poor).
   measured_normal_weight: 0.5
-  # (compliance 0.8, which helps the greedy run, made this one worse: goal 1
-  # after 2.9 m with a 77 deg error, 27 N peak; kept at gamma = 1.)
+  # As in pr2_bowl_greedy (see there): 2 cm sideways step, 20 % of the
+  # arm's stiffness kept along p = J^T n, limit-force k_p 40. Measured
+  # (one run each, 3 m budget): with them, contact in 95 % of the samples
+  # and goal 1 found after 0.36 m; without them (upper limit 0.605) the
+  # ball lost contact in 36 % of the samples and found no goal.
+  max_step: 0.02
+  compliance: 0.8
+  limit_force_proportional_gain: 40.0
+  # Low-pass the force the limit-force law reads (5 ms). Without it, after
+  # goal 1 the arm fell into a 500 Hz limit cycle off the bowl: the wrist
+  # reading flipped between +-6.5 N every step (the plant reported no
+  # contact), the doubled k_p fed it back, and the estimator took the
+  # reading for contact; goal 2 was never found. With it (one run): both
+  # goals found, max force 5.9 N. (On pr2_bowl_greedy, which shows no such
+  # cycle, the filter's lag raised the max force from 4.6 to 10.7 N.)
+  limit_force_filter_time: 0.005
 gp:
   # As in pr2_bowl_greedy: the reachable region above z_limit - 2 cm.
   workspace_lower: [0.35, -0.39, 0.54]

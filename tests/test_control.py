@@ -585,6 +585,26 @@ def test_height_limit_task_is_inert_above_and_pushes_up_below():
         height_limit_task([0, 0, 0], J, z_min=0.0, margin=0.0, weight=1)
 
 
+def test_height_limit_task_upper_side_pulls_down_and_both_sides_compose():
+    rng = np.random.default_rng(6)
+    J = rng.normal(size=(3, 7))
+    kw = dict(margin=0.01, weight=10)
+    high = height_limit_task([0, 0, 0.605], J, None, z_max=0.61, **kw)
+    # 5 mm past the upper safe edge 0.60: weight (v/m)^2, reference 0.60.
+    assert high.stiffness[0, 0] == pytest.approx(10 * 0.25)
+    assert high.position_ref[0] == pytest.approx(0.60)
+    inside = height_limit_task([0, 0, 0.58], J, 0.56, z_max=0.61, **kw)
+    assert inside.stiffness[0, 0] == 0.0
+    assert inside.position_ref[0] == pytest.approx(0.58)
+    low = height_limit_task([0, 0, 0.565], J, 0.56, z_max=0.61, **kw)
+    assert low.position_ref[0] == pytest.approx(0.57)
+    assert low.stiffness[0, 0] == pytest.approx(10 * 0.25)
+    with pytest.raises(ValueError, match="no band"):
+        height_limit_task([0, 0, 0.58], J, 0.58, z_max=0.59, **kw)
+    with pytest.raises(ValueError, match="z_min, z_max"):
+        height_limit_task([0, 0, 0.58], J, None, **kw)
+
+
 def test_limit_force_proportional_part_acts_only_above_the_limit():
     cfg = LimitForceConfig(force_limit=3.0, gain=50.0, proportional_gain=10.0)
     J = np.eye(3)

@@ -17,7 +17,9 @@ def test_normal_goals_on_a_sphere_against_closed_forms():
     sphere = make_object("sphere", radius=0.15)
     start = np.array([-0.15, 0.0, 0.0])
     goal_1 = np.array([0.0, -0.15, 0.0])  # a quarter great circle away
-    marks = [(0.5, start, 3.0), (0.9, goal_1, 12.0)]
+    # (travel, contact point, time, acquisition when the goal was declared)
+    a_found = math.cos(math.radians(8.0))
+    marks = [(0.5, start, 3.0, None), (0.9, goal_1, 12.0, a_found)]
     goals = _normal_goals(scenario, sphere, marks, total_travel=1.4)
     first, second = goals
     assert first["found"] and not second["found"]
@@ -25,9 +27,11 @@ def test_normal_goals_on_a_sphere_against_closed_forms():
     assert first["shortest_path_m"] == pytest.approx(math.pi / 2 * 0.15, rel=0.01)
     assert first["angle_error_deg"] == pytest.approx(0.0, abs=1e-3)
     assert first["found_time_s"] == 12.0
+    assert first["estimated_angle_deg"] == pytest.approx(8.0)
     # The unfinished goal reports the travel since it became active.
     assert second["travel_m"] == pytest.approx(0.5)
     assert second["shortest_path_m"] is None and second["angle_error_deg"] is None
+    assert second["estimated_angle_deg"] is None
 
 
 def test_true_normal_and_surface_path_on_a_box():

@@ -40,6 +40,10 @@ def test_load_by_path_and_by_string(tmp_path):
         ("name: x\ngp: {length_scale: -1}", "gp.length_scale"),
         ("name: x\nrobot: {approach_direction: [0, 0, 0]}", "approach_direction"),
         ("name: x\nstrategy: {acquisition: normal_finding}", "desired_normals"),
+        (
+            "name: x\nrobot: {min_tip_height: 0.58, max_tip_height: 0.59}",
+            "max_tip_height",
+        ),
     ],
 )
 def test_bad_scenarios_raise_one_line_errors(text, fragment):

@@ -830,7 +830,7 @@ def test_limit_force_law_pulls_back_above_the_limit():
     simulator.AdvanceTo(0.1005)  # 50 updates, t = 0.051, ..., 0.100
     e = state()[0]
     np.testing.assert_allclose(e, 50 * 1e-3 * (F - config.force_limit), rtol=1e-9)
-    np.testing.assert_allclose(state()[1:], [0.0, -1.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(state()[1:4], [0.0, -1.0, 0.0], atol=1e-15)
     # u_f = (k_f e + k_p (F - F_lim)) J^T n_c with J^T n_c = (0, -1, 0, 0, 0, 0):
     # a pull back out of the object, against the push (+y).
     pull = config.limit_force_gain * e + config.limit_force_proportional_gain * (
@@ -852,7 +852,51 @@ def test_limit_force_law_pulls_back_above_the_limit():
     np.testing.assert_allclose(
         state()[0], law.max_state * math.exp(-0.1 / law.decay_time), rtol=1e-9
     )
-    np.testing.assert_allclose(state()[1:], [0.0, -1.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(state()[1:4], [0.0, -1.0, 0.0], atol=1e-15)
+
+
+def test_limit_force_filter_low_passes_the_force_the_law_reads():
+    """limit_force_filter_time tau: the law reads f_k = f_k-1 + w (F - f_k-1),
+    w = dt / (tau + dt); a 500 Hz alternating reading (the wrist sensor's
+    chatter) is cut to w / (2 - w) of its size and does not engage the law.
+    """
+    plant, spec, _ = cylinder_plant()
+    tau, dt = 0.005, 1e-3
+    config = ControllerConfig(limit_force_filter_time=tau)
+    controller = joint_controller(plant, spec, config)
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
+    controller.GetInputPort("desired_state").FixValue(context, np.r_[q, np.zeros(6)])
+    controller.GetInputPort("surface_normal").FixValue(context, [0.0, -1.0, 0.0])
+    port = controller.GetInputPort("contact_force")
+    port.FixValue(context, np.zeros(3))
+
+    def state():
+        return np.array(controller.GetOutputPort("limit_force_state").Eval(context))
+
+    w = dt / (tau + dt)
+    # A 6 N reading flipping sign every step, for 0.2 s: the filtered force
+    # stays below the 3 N limit, so e stays 0.
+    for k in range(200):
+        port.FixValue(context, [0.0, 6.0 * (-1) ** k, 0.0])
+        simulator.AdvanceTo((k + 1) * dt - 5e-4)
+        assert abs(state()[5]) <= 6.0 * w + 1e-12  # its largest: the first step
+    np.testing.assert_allclose(abs(state()[5]), 6.0 * w / (2.0 - w), rtol=1e-6)
+    assert state()[0] == 0.0
+    # A 5 N step: the filtered force rises as 5 (1 - (1 - w)^k).
+    start = state()[4:7]
+    port.FixValue(context, [0.0, -5.0, 0.0])
+    t0 = context.get_time()
+    simulator.AdvanceTo(t0 + 10 * dt)
+    expected = -5.0 + (start[1] + 5.0) * (1.0 - w) ** 10
+    np.testing.assert_allclose(state()[5], expected, rtol=1e-9)
+    # Without the filter the law reads the raw force.
+    raw = joint_controller(plant, spec, ControllerConfig())
+    raw_context = raw.CreateDefaultContext()
+    raw.GetInputPort("contact_force").FixValue(raw_context, [0.0, -5.0, 0.0])
+    assert raw._read_force(raw_context, state())[1] == -5.0
 
 
 # ---------------------------------------------------------------------------

@@ -413,32 +413,44 @@ def joint_limit_task(
 def height_limit_task(
     x: np.ndarray,
     J_pos: np.ndarray,
-    z_min: float,
+    z_min: float | None,
     margin: float,
     weight: float,
+    z_max: float | None = None,
 ) -> Task:
-    """One-sided limit on the tip height, ``z >= z_min`` (a workspace limit).
+    """Limits on the tip height, ``z_min <= z <= z_max`` (a workspace limit).
 
     The Cartesian analogue of ``joint_limit_task``: the 1-D task map is the
     tip height ``z = x_3`` with Jacobian ``J_pos[2]`` (1, n). With the safe
-    edge ``lo = z_min + margin`` and the penetration ``v = max(lo - z, 0)``,
-    the reference is ``max(z, lo)`` and the stiffness ``weight (v/margin)^2``:
-    zero above the band, growing smoothly below it, so nothing switches. It
-    is how the controller honours the range restriction (31)-(32) that the
-    strategy only discourages ("even with a limit task in the controller
-    framework, the exploration strategy does not recognize these limits").
+    band ``[lo, hi] = [z_min + margin, z_max - margin]`` (either side may be
+    absent) and the penetration ``v`` of z beyond it, the reference is z
+    clipped to the band and the stiffness ``weight (v/margin)^2``: zero
+    inside the band, growing smoothly outside it, so nothing switches. The
+    lower side is how the controller honours the range restriction (31)-(32)
+    that the strategy only discourages ("even with a limit task in the
+    controller framework, the exploration strategy does not recognize these
+    limits"); the upper side keeps a probe from rolling over an object's
+    edge.
     """
     if not margin > 0.0:
         raise ValueError("margin must be > 0")
+    if z_min is None and z_max is None:
+        raise ValueError("height_limit_task needs z_min, z_max or both")
+    lo = -np.inf if z_min is None else float(z_min) + float(margin)
+    hi = np.inf if z_max is None else float(z_max) - float(margin)
+    if not lo <= hi:
+        raise ValueError(
+            f"height limits leave no band: z_min {z_min} + margin > "
+            f"z_max {z_max} - margin"
+        )
     x = np.asarray(x, dtype=float).reshape(3)
     J_pos = np.asarray(J_pos, dtype=float)
-    lo = float(z_min) + float(margin)
     z = float(x[2])
-    v = max(lo - z, 0.0)
+    v = max(lo - z, 0.0) + max(z - hi, 0.0)
     return Task(
         jacobian=J_pos[2:3, :],
         value=np.array([z]),
-        position_ref=np.array([max(z, lo)]),
+        position_ref=np.array([min(max(z, lo), hi)]),
         velocity_ref=None,
         stiffness=np.array([[float(weight) * (v / margin) ** 2]]),
         damping=np.zeros((1, 1)),

@@ -81,8 +81,13 @@ class JointPdLimitForceController(LeafSystem):
         self._desired_state = self.DeclareVectorInputPort("desired_state", n)
         self._surface_normal = self.DeclareVectorInputPort("surface_normal", 3)
         self._contact_force = self.DeclareVectorInputPort("contact_force", 3)
-        # [e, last measured contact normal (3)]
-        self._force_state = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, 1.0]))
+        # Low-pass weight of the force the law reads (1 = the raw reading).
+        tau_f = float(config.limit_force_filter_time)
+        self._filter = self._dt / (tau_f + self._dt) if tau_f > 0.0 else 1.0
+        # [e, last measured contact normal (3), filtered contact force (3)]
+        self._force_state = self.DeclareDiscreteState(
+            np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update_force)
         self.DeclareVectorOutputPort(
             "actuation",
@@ -100,14 +105,21 @@ class JointPdLimitForceController(LeafSystem):
 
     def _update_force(self, context, discrete_state):
         s = context.get_discrete_state(self._force_state).get_value()
-        f = self._contact_force.Eval(context)
+        f = self._read_force(context, s)
         magnitude = float(np.linalg.norm(f))
-        normal = f / magnitude if magnitude > 1e-6 else s[1:]
+        normal = f / magnitude if magnitude > 1e-6 else s[1:4]
         e = limit_force_update(s[0], magnitude, self._dt, self._limit)
         discrete_state.get_mutable_vector(self._force_state).SetFromVector(
-            np.concatenate([[e], normal])
+            np.concatenate([[e], normal, f])
         )
         return EventStatus.Succeeded()
+
+    def _read_force(self, context, s):
+        """The contact force the law reads: raw, or low-passed from s[4:7]."""
+        f = self._contact_force.Eval(context)
+        if self._filter >= 1.0:
+            return np.asarray(f, dtype=float)
+        return s[4:7] + self._filter * (f - s[4:7])
 
     def _calc_actuation(self, context, output):
         state = self._robot_state.Eval(context)
@@ -118,8 +130,8 @@ class JointPdLimitForceController(LeafSystem):
         p = contact_compliance_direction(J, self._surface_normal.Eval(context))
         kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
         s = context.get_discrete_state(self._force_state).get_value()
-        force = float(np.linalg.norm(self._contact_force.Eval(context)))
-        u_f = limit_force_torque(s[0], J, s[1:], self._limit, force)
+        force = float(np.linalg.norm(self._read_force(context, s)))
+        u_f = limit_force_torque(s[0], J, s[1:4], self._limit, force)
         kd = self._kd
         if self._spec.cartesian_damping is not None:
             kd = np.diag(kd) + self._spec.cartesian_damping * (J.T @ J)

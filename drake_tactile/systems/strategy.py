@@ -19,6 +19,12 @@ from drake_tactile.strategies import (
 )
 from drake_tactile.surface import extract_surface
 
+# Normal finding: above this acquisition value the greedy step may turn back
+# (no reversal guard). Measured on sphere_normal_finding: with the guard
+# throughout, the tip overshot goal 1 and went round the sphere (1.18 m of
+# travel against a 0.13 m shortest path; without it near the goal, 0.20 m).
+NORMAL_FINDING_FREE_TURN = 0.5
+
 
 def make_acquisition(config: StrategyConfig, desired_normal=None):
     """The acquisition of the scenario, with the range restriction (31) if set."""
@@ -138,9 +144,20 @@ class ExplorationStrategy(LeafSystem):
             state.get_mutable_discrete_state(self._state).set_value(s)
             return EventStatus.Succeeded()
         # The greedy step (28); for the global strategy it is the fallback.
+        # The reversal guard keeps the search from shuttling on a wobbling GP
+        # normal. Normal finding drops it near its goal (a >= 0.5): at the
+        # maximum of a turning back is right, and the guard would carry the
+        # tip past the goal.
         previous = s[:3] if np.any(s[:3]) else None
         normal = gp.normal(x)[0]
-        s[:3] = greedy_direction(normal, gradient[0], self._config.alpha, previous)
+        near_goal = finding and s[3] >= NORMAL_FINDING_FREE_TURN
+        s[:3] = greedy_direction(
+            normal,
+            gradient[0],
+            self._config.alpha,
+            previous,
+            reversal_cosine=None if near_goal else -0.5,
+        )
         if finding:
             in_contact = self._in_contact.Eval(context)[0] > 0.5
             if in_contact and s[3] > self._config.converged_value:

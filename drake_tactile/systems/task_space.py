@@ -157,7 +157,7 @@ class TaskSpaceController(LeafSystem):
                     spec.joint_limit_weight,
                 )
             )
-        if spec.min_tip_height is not None:
+        if spec.min_tip_height is not None or spec.max_tip_height is not None:
             tasks.append(
                 height_limit_task(
                     x,
@@ -165,6 +165,7 @@ class TaskSpaceController(LeafSystem):
                     spec.min_tip_height,
                     spec.height_limit_margin,
                     spec.height_limit_weight,
+                    z_max=spec.max_tip_height,
                 )
             )
         q_star_c, qdot_star_c = solve_ik(tasks, qc)
