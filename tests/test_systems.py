@@ -892,11 +892,17 @@ def test_limit_force_filter_low_passes_the_force_the_law_reads():
     simulator.AdvanceTo(t0 + 10 * dt)
     expected = -5.0 + (start[1] + 5.0) * (1.0 - w) ** 10
     np.testing.assert_allclose(state()[5], expected, rtol=1e-9)
-    # Without the filter the law reads the raw force.
+    # Without the filter the law reads the raw force: one update stores it.
     raw = joint_controller(plant, spec, ControllerConfig())
-    raw_context = raw.CreateDefaultContext()
+    raw_sim = Simulator(raw)
+    raw_context = raw_sim.get_mutable_context()
+    raw.GetInputPort("robot_state").FixValue(raw_context, np.r_[q, np.zeros(6)])
+    raw.GetInputPort("desired_state").FixValue(raw_context, np.r_[q, np.zeros(6)])
+    raw.GetInputPort("surface_normal").FixValue(raw_context, [0.0, -1.0, 0.0])
     raw.GetInputPort("contact_force").FixValue(raw_context, [0.0, -5.0, 0.0])
-    assert raw._read_force(raw_context, state())[1] == -5.0
+    raw_sim.AdvanceTo(0.5 * dt)  # the update at t = 0
+    raw_state = raw.GetOutputPort("limit_force_state").Eval(raw_context)
+    np.testing.assert_array_equal(raw_state[4:7], [0.0, -5.0, 0.0])
 
 
 # ---------------------------------------------------------------------------

@@ -30,7 +30,8 @@ class JointPdLimitForceController(LeafSystem):
       d J_pos^T J_pos: the contact push Kd (qdot* - qdot) then presses with
       d * push_speed whatever the arm's posture.
     - u_f is the limit-force law (docs/controller.md): an integral state e,
-      advanced every ``time_step`` from the measured contact force, pulls
+      advanced every ``time_step`` from the measured contact force
+      (low-passed when ``limit_force_filter_time`` > 0), pulls
       the tip back along the measured contact normal while the force
       exceeds ``force_limit``; it is zero in free space, so nothing switches.
     - tau_g cancels gravity on the robot when ``spec`` asks the controller to
@@ -84,7 +85,8 @@ class JointPdLimitForceController(LeafSystem):
         # Low-pass weight of the force the law reads (1 = the raw reading).
         tau_f = float(config.limit_force_filter_time)
         self._filter = self._dt / (tau_f + self._dt) if tau_f > 0.0 else 1.0
-        # [e, last measured contact normal (3), filtered contact force (3)]
+        # limit_force_state: [e, last measured contact normal (3), the force
+        # the law read at the last update (3), filtered or raw]
         self._force_state = self.DeclareDiscreteState(
             np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         )

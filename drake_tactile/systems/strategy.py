@@ -20,9 +20,10 @@ from drake_tactile.strategies import (
 from drake_tactile.surface import extract_surface
 
 # Normal finding: above this acquisition value the greedy step may turn back
-# (no reversal guard). Measured on sphere_normal_finding: with the guard
-# throughout, the tip overshot goal 1 and went round the sphere (1.18 m of
-# travel against a 0.13 m shortest path; without it near the goal, 0.20 m).
+# (no reversal guard). Measured on sphere_normal_finding's set-up with
+# converged_value 0.95: with the guard throughout, the tip overshot goal 1
+# and went round the sphere (1.18 m of travel, shortest path 0.13 m);
+# without the guard, 0.19 m.
 NORMAL_FINDING_FREE_TURN = 0.5
 
 
