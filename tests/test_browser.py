@@ -38,6 +38,9 @@ CHROMIUM_FLAGS = [
 # and ~1000 robot-red pixels of 1280 x 800.
 MIN_SURFACE_PIXELS = 300
 MIN_RED_PIXELS = 100
+# Per Chromium run [s], and runs before a screenshot counts as failed.
+SCREENSHOT_TIMEOUT = 40
+SCREENSHOT_ATTEMPTS = 4
 
 pytestmark = pytest.mark.slow
 
@@ -68,20 +71,36 @@ def explored(tmp_path_factory):
 
 
 def _screenshot(chromium: str, url: str, tmp_path, name: str) -> np.ndarray:
+    """Chromium's screenshot of ``url``.
+
+    Headless Chromium (software WebGL) hangs at random on these pages:
+    measured here, 2 of 10 runs on the same file never finished within 30 s,
+    while the others took 1.6-10 s. A run that has not finished in
+    ``SCREENSHOT_TIMEOUT`` is killed and tried again with a fresh profile,
+    up to ``SCREENSHOT_ATTEMPTS`` times. A run that ends and draws nothing
+    still fails.
+    """
     png = tmp_path / f"{name}.png"
-    profile = tmp_path / f"profile_{name}"
-    proc = subprocess.run(
-        [
-            chromium,
-            *CHROMIUM_FLAGS,
-            f"--user-data-dir={profile}",
-            f"--screenshot={png}",
-            url,
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    for attempt in range(SCREENSHOT_ATTEMPTS):
+        profile = tmp_path / f"profile_{name}_{attempt}"
+        try:
+            proc = subprocess.run(
+                [
+                    chromium,
+                    *CHROMIUM_FLAGS,
+                    f"--user-data-dir={profile}",
+                    f"--screenshot={png}",
+                    url,
+                ],
+                capture_output=True,
+                text=True,
+                timeout=SCREENSHOT_TIMEOUT,
+            )
+        except subprocess.TimeoutExpired:
+            if attempt == SCREENSHOT_ATTEMPTS - 1:
+                raise
+            continue
+        break
     assert proc.returncode == 0 and png.exists(), proc.stderr[-2000:]
     pixels = mpimg.imread(png)[..., :3]  # float RGB in [0, 1]
     assert pixels.shape == (800, 1280, 3)
