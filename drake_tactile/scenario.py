@@ -173,7 +173,7 @@ class ControllerConfig:
     limit_force_gain: float = 50.0
     limit_force_decay_time: float = 0.2
     # Proportional part of the limit-force law [-] (N of pull per N of excess).
-    limit_force_proportional_gain: float = 20.0
+    limit_force_proportional_gain: float = 30.0
     # Time constant of a first-order low-pass on the force the limit-force
     # law reads [s]; 0 = the raw reading (see docs/controller.md).
     limit_force_filter_time: float = 0.0

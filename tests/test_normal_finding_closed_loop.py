@@ -35,9 +35,9 @@ def test_goals_are_reached_along_short_paths_with_the_estimated_normal(record):
         # converged_value = cos(10 deg): the GP normal is within 10 deg of n_d.
         assert goal["estimated_angle_deg"] <= 10.0 + 1e-6
         # The greedy path is a small multiple of the true shortest path
-        # (measured: 0.20 vs 0.09 m and 0.38 vs 0.24 m), not a tour round
+        # (measured: 0.20 vs 0.09 m and 0.37 vs 0.23 m), not a tour round
         # the sphere (0.94 m).
         assert goal["travel_m"] < 3.0 * goal["shortest_path_m"]
-        # The young GP's normal leads the true one (measured 24 and 21 deg):
+        # The young GP's normal leads the true one (measured 24 and 20 deg):
         # the learned surface curves faster than the sphere near the data.
         assert goal["angle_error_deg"] < 35.0
