@@ -18,6 +18,8 @@ robot:
   # ascent of (30) led over the rim into the bowl (the inner wall's normals
   # point the other way) and the ball stalled on the inner floor against
   # the lower limit; 0.605 or 0.60 squeezed the ball into a 1 cm band.
+  # Fragile: with the settings below, 0.61 and 0.625 found no goal (one
+  # run each) where 0.615 found both.
   min_tip_height: 0.575
   max_tip_height: 0.615
 sensor:
