@@ -104,24 +104,21 @@ def _probing_curve(obj, scenario, mode: str, n_probes: int, seed: int) -> dict:
         samples_per_m2=METRIC_SAMPLES_PER_M2,
         z_min=scenario.strategy.z_limit,
     )
-    n = len(result)
-    errors = {
-        key: [_finite_or_none(v) for v in getattr(result, field)]
-        for key, field in (
-            ("hausdorff_m", "hausdorff"),
-            ("p95_m", "p95"),
-            ("mean_distance_m", "mean"),
-        )
-    }
+    # compare.json key -> ProbingResult field
+    fields = dict(
+        zip(_CURVE_KEYS, ("uncertainty", "hausdorff", "p95", "mean"), strict=True)
+    )
     return {
         "kind": "point_probing",
         "label": LABELS[mode],
-        "n_probes": n,
+        "n_probes": len(result),
         "lift_cost_m": LIFT_COST,
         "travel_m": [float(t) for t in result.travel_m],
         "n_points": [int(p) for p in result.n_points],
-        "uncertainty": [_finite_or_none(u) for u in result.uncertainty],
-        **errors,
+        **{
+            key: [_finite_or_none(v) for v in getattr(result, field)]
+            for key, field in fields.items()
+        },
     }
 
 

@@ -39,17 +39,22 @@ SUMMARY_KEYS = {
 }
 
 
-def _app(script: Path, *args: str, timeout: float = 120.0):
+def _python(*args: str, timeout: float = 120.0):
+    """``python ARGS`` in the project root, as a user runs it."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     env.pop("DRAKE_TACTILE_DEBUG", None)
     return subprocess.run(
-        [sys.executable, str(script), *args],
+        [sys.executable, *args],
         cwd=ROOT,
         env=env,
         capture_output=True,
         text=True,
         timeout=timeout,
     )
+
+
+def _app(script: Path, *args: str, timeout: float = 120.0):
+    return _python(str(script), *args, timeout=timeout)
 
 
 def _explore(out: Path, *extra: str):
@@ -159,24 +164,16 @@ def test_apps_print_their_docstring_as_help():
 def test_demo_runs_the_pr2_bowl_flagship(tmp_path):
     """`make demo` runs `drake-tactile demo`: the PR2 salad-bowl exploration."""
     out = tmp_path / "demo"
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "drake_tactile.cli",
-            "demo",
-            "--no-meshcat",
-            "--quiet",
-            "--sim-time",
-            "4",
-            "--out",
-            str(out),
-        ],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
+    proc = _python(
+        "-m",
+        "drake_tactile.cli",
+        "demo",
+        "--no-meshcat",
+        "--quiet",
+        "--sim-time",
+        "4",
+        "--out",
+        str(out),
         timeout=180,
     )
     assert proc.returncode == 0, proc.stderr

@@ -132,6 +132,8 @@ class JointPdLimitForceController(LeafSystem):
         p = contact_compliance_direction(J, self._surface_normal.Eval(context))
         kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
         s = context.get_discrete_state(self._force_state).get_value()
+        # From the pre-update state: the value _update_force stores at this
+        # step, so the proportional term acts without a step's delay.
         force = float(np.linalg.norm(self._read_force(context, s)))
         u_f = limit_force_torque(s[0], J, s[1:4], self._limit, force)
         kd = self._kd
