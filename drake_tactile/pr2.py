@@ -393,7 +393,12 @@ def counterbalance_torque(
     """
     if handles is None:
         handles = find_pr2_handles(plant)
-    indices = _velocity_indices(handles.counterbalanced_joints)
+    return _counterbalance(
+        plant, context, _velocity_indices(handles.counterbalanced_joints), fraction
+    )
+
+
+def _counterbalance(plant, context, indices: np.ndarray, fraction: float):
     tau_g = plant.CalcGravityGeneralizedForces(context)
     tau = np.zeros(plant.num_velocities())
     tau[indices] = -fraction * tau_g[indices]
@@ -444,20 +449,23 @@ class Pr2Counterbalance(LeafSystem):
         self._handles = find_pr2_handles(plant) if handles is None else handles
         self._fraction = float(fraction)
         self._plant_context = plant.CreateDefaultContext()
+        self._indices = _velocity_indices(self._handles.counterbalanced_joints)
+        self._nq = plant.num_positions()
         self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
         self.DeclareVectorOutputPort(
-            "generalized_force", plant.num_velocities(), self._calc
+            "generalized_force",
+            plant.num_velocities(),
+            self._calc,
+            prerequisites_of_calc={self._state.ticket()},
         )
 
     def _calc(self, context: Context, output: BasicVector) -> None:
-        x = self._state.Eval(context)
-        self._plant.SetPositionsAndVelocities(self._plant_context, x)
+        # Gravity depends on the positions only.
+        q = self._state.Eval(context)[: self._nq]
+        self._plant.SetPositions(self._plant_context, q)
         output.SetFromVector(
-            counterbalance_torque(
-                self._plant,
-                self._plant_context,
-                self._handles,
-                fraction=self._fraction,
+            _counterbalance(
+                self._plant, self._plant_context, self._indices, self._fraction
             )
         )
 

@@ -37,7 +37,7 @@ def compliance_projector(p: np.ndarray, gamma: float) -> np.ndarray:
     P = np.eye(p.shape[0])
     pp = float(p @ p)
     if pp > 1e-24:
-        P -= (gamma / pp) * np.outer(p, p)
+        P -= (gamma / pp) * (p[:, None] * p)  # np.outer, without its overhead
     return P
 
 
@@ -50,8 +50,8 @@ def compliant_stiffness(kp_base, p: np.ndarray, gamma: float) -> np.ndarray:
     P = compliance_projector(p, gamma)
     kp_base = np.asarray(kp_base, dtype=float)
     if kp_base.ndim <= 1:
-        kp_base = np.broadcast_to(kp_base, P.shape[:1])
-        return (P * kp_base) @ P  # P diag(k) P without forming diag(k)
+        # P diag(k) P without forming diag(k); a scalar k broadcasts too.
+        return (P * kp_base) @ P
     return P @ kp_base @ P
 
 

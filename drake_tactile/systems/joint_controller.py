@@ -108,7 +108,7 @@ class JointPdLimitForceController(LeafSystem):
     def _update_force(self, context, discrete_state):
         s = context.get_discrete_state(self._force_state).get_value()
         f = self._read_force(context, s)
-        magnitude = float(np.linalg.norm(f))
+        magnitude = float(np.sqrt(f @ f))  # np.linalg.norm, cheaper at 1 kHz
         normal = f / magnitude if magnitude > 1e-6 else s[1:4]
         e = limit_force_update(s[0], magnitude, self._dt, self._limit)
         discrete_state.get_mutable_vector(self._force_state).SetFromVector(
@@ -134,7 +134,8 @@ class JointPdLimitForceController(LeafSystem):
         s = context.get_discrete_state(self._force_state).get_value()
         # From the pre-update state: the value _update_force stores at this
         # step, so the proportional term acts without a step's delay.
-        force = float(np.linalg.norm(self._read_force(context, s)))
+        f = self._read_force(context, s)
+        force = float(np.sqrt(f @ f))
         u_f = limit_force_torque(s[0], J, s[1:4], self._limit, force)
         kd = self._kd
         if self._spec.cartesian_damping is not None:

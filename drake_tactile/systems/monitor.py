@@ -59,10 +59,12 @@ class ExplorationMonitor(LeafSystem):
         s = context.get_discrete_state(self._state).get_value().copy()
         x = self._tip_position.Eval(context)
         if s[self._HAS_LAST] > 0.5:
-            s[self._TRAVEL] += float(np.linalg.norm(x - s[self._LAST]))
+            step = x - s[self._LAST]
+            s[self._TRAVEL] += float(np.sqrt(step @ step))
         s[self._LAST] = x
         s[self._HAS_LAST] = 1.0
-        force = float(np.linalg.norm(self._contact_force.Eval(context)))
+        f = self._contact_force.Eval(context)
+        force = float(np.sqrt(f @ f))
         t = context.get_time()
         if np.isnan(s[self._FIRST]) and force > self._threshold:
             s[self._FIRST] = t

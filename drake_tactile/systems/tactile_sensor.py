@@ -77,14 +77,30 @@ class TactileSensor(LeafSystem):
         self._reaction_forces = self.DeclareAbstractInputPort(
             "reaction_forces", plant.get_reaction_forces_output_port().Allocate()
         )
+        # The tip's pose, looked up once per step (the port's value is the
+        # list of all body poses, which costs a conversion on every Eval).
+        self._tip_pose_cache = self.DeclareCacheEntry(
+            description="tip_pose",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(RigidTransform()),
+                calc=lambda context, value: value.set_value(
+                    self._body_poses.Eval(context)[self._tip_index]
+                ),
+            ),
+            prerequisites_of_calc={
+                self.input_port_ticket(self._body_poses.get_index())
+            },
+        )
         self._reading = self.DeclareCacheEntry(
             description="reading",
             value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make((0.0, np.zeros(3), np.zeros(3))),
+                allocate=lambda: AbstractValue.Make(
+                    (0.0, np.zeros(3), np.zeros(3), ("point", np.zeros(3)))
+                ),
                 calc=self._calc_reading,
             ),
             prerequisites_of_calc={
-                self.input_port_ticket(self._body_poses.get_index()),
+                self._tip_pose_cache.ticket(),
                 self.input_port_ticket(self._contact_results.get_index()),
                 self.input_port_ticket(self._reaction_forces.get_index()),
             },
@@ -103,22 +119,29 @@ class TactileSensor(LeafSystem):
             "tip_position",
             3,
             self._calc_tip_position,
-            prerequisites_of_calc={
-                self.input_port_ticket(self._body_poses.get_index())
-            },
+            prerequisites_of_calc={self._tip_pose_cache.ticket()},
         )
 
     def _tip_pose(self, context) -> RigidTransform:
-        return self._body_poses.Eval(context)[self._tip_index]
+        return self._tip_pose_cache.Eval(context)
 
     def _calc_reading(self, context, value):
-        centre = self._tip_pose(context).translation()
+        """(magnitude, force, centre, point or torque) at this step.
+
+        The wrist mode stores the torque and leaves the contact point to
+        ``_calc_point``: the force is read every step (the limit-force law
+        runs at 1 kHz), the point only at the estimator's 5 Hz.
+        """
+        pose = self._tip_pose(context)
+        centre = pose.translation()
         if self._config.mode == "wrist_force":
-            force, point = self._read_wrist(context, centre)
+            force, torque = self._read_wrist(context, pose)
+            extra = ("torque", torque)
         else:
             force, point = self._read_contacts(context, centre)
-        magnitude = float(np.linalg.norm(force))
-        value.set_value((magnitude, point, force))
+            extra = ("point", point)
+        magnitude = float(np.sqrt(force @ force))
+        value.set_value((magnitude, force, centre, extra))
 
     def _read_contacts(self, context, centre):
         results = self._contact_results.Eval(context)
@@ -159,28 +182,35 @@ class TactileSensor(LeafSystem):
             point = centre.copy()
         return total, point
 
-    def _read_wrist(self, context, centre):
+    def _read_wrist(self, context, pose):
+        """Force on the tip and torque about its centre, from the weld's reaction."""
         ordinal, R_BJc = self._wrist
-        F_weld = self._reaction_forces.Eval(context)[ordinal]
-        if not np.any(F_weld.get_coeffs()):
+        coeffs = self._reaction_forces.Eval(context)[ordinal].get_coeffs()
+        if not coeffs.any():
             # Sampled ports read zero before the plant's first step.
-            return np.zeros(3), centre.copy()
-        R = self._tip_pose(context).rotation().matrix() @ R_BJc
-        # The weld's force on the tip balances contact and the tip's weight.
-        force = -(R @ F_weld.translational()) - self._tip_weight
-        torque = -(R @ F_weld.rotational())
-        point = contact_point_on_sphere(centre, self._tip_radius, force, torque)
-        return force, point
+            return np.zeros(3), np.zeros(3)
+        R = pose.rotation().matrix() @ R_BJc
+        # The weld's force on the tip balances contact and the tip's weight;
+        # coeffs = [torque; force] of the weld on the wrist side.
+        force = -(R @ coeffs[3:]) - self._tip_weight
+        torque = -(R @ coeffs[:3])
+        return force, torque
 
     def _calc_in_contact(self, context, output):
         magnitude = self._reading.Eval(context)[0]
         output.SetAtIndex(0, float(magnitude > self._config.force_threshold))
 
     def _calc_point(self, context, output):
-        output.SetFromVector(self._reading.Eval(context)[1])
+        _, force, centre, (kind, value) = self._reading.Eval(context)
+        if kind == "point":
+            output.SetFromVector(value)
+        else:
+            output.SetFromVector(
+                contact_point_on_sphere(centre, self._tip_radius, force, value)
+            )
 
     def _calc_force(self, context, output):
-        output.SetFromVector(self._reading.Eval(context)[2])
+        output.SetFromVector(self._reading.Eval(context)[1])
 
     def _calc_tip_position(self, context, output):
         output.SetFromVector(self._tip_pose(context).translation())
