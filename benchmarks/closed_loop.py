@@ -2,8 +2,10 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/closed_loop.py [--sim-time 20]
 
-Baseline: the same plant and scene (hydroelastic tip on the object) with the
-robot held by the plant's own joint PD, no Python systems in the loop.
+Baseline: the same plant and scene with the robot under constant inputs, no
+Python systems in the loop: the cylinder robot's tip pressed on the object by
+a constant force (hydroelastic contact throughout); the PR2 held at its start
+posture above the bowl (no contact, so the ratio also contains the contact).
 Measured: the full exploration diagram of a scenario (sensor, 5 Hz GP,
 strategy, 100 Hz IK, 1 kHz Python PD + limit force). Prints both real-time
 factors and, as its last line, the cost ratio (how many times slower the
@@ -24,6 +26,7 @@ from pydrake.systems.analysis import Simulator  # noqa: E402
 from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import ConstantVectorSource  # noqa: E402
 
+from drake_tactile import pr2, pr2_setup  # noqa: E402
 from drake_tactile.diagram import build_exploration_diagram  # noqa: E402
 from drake_tactile.robots import add_cylinder_robot, cylinder_robot_spec  # noqa: E402
 from drake_tactile.scenario import load_scenario  # noqa: E402
@@ -40,6 +43,37 @@ def _rtf(diagram, sim_time: float) -> tuple[float, float]:
 
 
 def baseline_diagram(scenario):
+    """The scenario's plant and scene with the robot under constant inputs."""
+    if scenario.robot.kind == "pr2":
+        return _pr2_baseline_diagram(scenario)
+    return _cylinder_baseline_diagram(scenario)
+
+
+def _pr2_baseline_diagram(scenario):
+    """Plant + scene + PR2 held still at its start posture (ball above the
+    bowl, no contact): zero actuation and the counterbalance of that
+    posture as a constant applied force."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=scenario.time_step), builder
+    )
+    add_scene(plant, scenario_object(scenario))
+    handles = pr2_setup.add_robot(plant, scenario)
+    plant.Finalize()
+    spec = pr2_setup.robot_spec(plant, scenario, handles)
+    plant.SetDefaultPositions(spec.q_nominal)
+    context = plant.CreateDefaultContext()
+    hold = pr2.counterbalance_torque(plant, context, handles)
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_actuators())))
+    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    source = builder.AddSystem(ConstantVectorSource(hold))
+    builder.Connect(
+        source.get_output_port(), plant.get_applied_generalized_force_input_port()
+    )
+    return builder.Build()
+
+
+def _cylinder_baseline_diagram(scenario):
     """Plant + scene + cylinder robot pressed on the object by a constant force."""
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
