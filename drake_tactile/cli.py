@@ -27,8 +27,14 @@ _SHAPES = ("box", "sphere", "cylinder", "ellipsoid", "salad_bowl")
 
 
 def _apply_overrides(scenario, args):
-    from drake_tactile.scenario import ObjectConfig, validate_scenario
+    from drake_tactile.scenario import (
+        ObjectConfig,
+        override_scenario,
+        validate_scenario,
+    )
 
+    if args.set:
+        scenario = override_scenario(scenario, args.set)
     if args.strategy is not None:
         scenario.strategy.kind = args.strategy
     if args.seed is not None:
@@ -149,6 +155,14 @@ def _parser() -> argparse.ArgumentParser:
             "--out",
             default="out/" + (default_scenario or "run"),
             help="output directory",
+        )
+        p.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a scenario field, e.g. controller.compliance=0.8 "
+            "(dotted key, YAML value; repeatable; applied before the flags below)",
         )
         p.add_argument("--strategy", choices=["greedy", "global"])
         p.add_argument("--object", help=f"{', '.join(_SHAPES)} or a .obj/.stl path")

@@ -9,7 +9,7 @@ import dataclasses as dc
 import math
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -247,15 +247,63 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(
             f"unknown scenario '{text}'; shipped: {', '.join(scenario_names())}"
         )
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=data)
-    except RuntimeError as e:
-        label = text if "\n" not in text else "<inline YAML>"
-        raise ScenarioError(f"bad scenario {label}: {e}") from None
+    label = text if "\n" not in text else "<inline YAML>"
+    scenario = _load_typed(data, f"bad scenario {label}")
     if not scenario.base_dir:
         scenario.base_dir = str(base_dir)
     validate_scenario(scenario)
     return scenario
+
+
+def _load_typed(data: str, what: str, defaults: Scenario | None = None) -> Scenario:
+    """``yaml_load_typed`` into a Scenario; any schema error -> ScenarioError."""
+    try:
+        if defaults is None:
+            return yaml_load_typed(schema=Scenario, data=data)
+        return yaml_load_typed(schema=Scenario, data=data, defaults=defaults)
+    except AssertionError as e:
+        # pydrake's loader asserts when a mapping is given a scalar.
+        raise ScenarioError(f"{what}: a section got the plain value {e}") from None
+    except (RuntimeError, ValueError, TypeError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ScenarioError(f"{what}: {first}") from None
+
+
+def override_scenario(scenario: Scenario, assignments) -> Scenario:
+    """A copy of ``scenario`` with dotted-key assignments applied.
+
+    Each assignment is ``"KEY=VALUE"``: ``KEY`` a dotted field path such as
+    ``controller.compliance`` or ``robot.max_tip_height``, ``VALUE`` a YAML
+    value (``0.8``, ``[0, -1, 0.1]``, ``true``, ``null``). They are merged
+    over the scenario with ``yaml_load_typed(..., defaults=scenario)``, the
+    way a YAML file is read, so unknown fields raise; the result is
+    validated. Raises ScenarioError with a one-line message.
+    """
+    merged = scenario
+    for assignment in assignments:
+        key, sep, value_text = str(assignment).partition("=")
+        key = key.strip()
+        parts = key.split(".")
+        if not sep or not key or not all(part.strip() for part in parts):
+            raise ScenarioError(
+                f"bad override '{assignment}'; use KEY=VALUE with a dotted key, "
+                "e.g. controller.compliance=0.8"
+            )
+        try:
+            value = yaml_load(data=f"value: {value_text}")["value"]
+        except Exception as e:  # PyYAML's parser errors have no common base here
+            first = str(e).strip().splitlines()[0] if str(e).strip() else type(e)
+            raise ScenarioError(
+                f"bad YAML value in override '{assignment}': {first}"
+            ) from None
+        tree = value
+        for part in reversed(parts):
+            tree = {part.strip(): tree}
+        merged = _load_typed(
+            yaml_dump(tree), f"bad override '{assignment}'", defaults=merged
+        )
+    validate_scenario(merged)
+    return merged
 
 
 def _check(condition: bool, message: str) -> None:

@@ -139,6 +139,22 @@ def test_same_seed_gives_identical_samples(first_run, tmp_path):
         assert again["summary"][key] == record["summary"][key]
 
 
+def test_set_overrides_reach_the_run(tmp_path):
+    """--set changes the scenario the run uses, and run.json records it."""
+    record = _explore(
+        tmp_path / "set",
+        "--set",
+        "controller.force_limit=2.5",
+        "--set",
+        "gp.noise_std=0.25",
+    )
+    assert record["scenario"]["controller"]["force_limit"] == 2.5
+    assert record["scenario"]["gp"]["noise_std"] == 0.25
+    assert record["summary"]["force_limit_n"] == 2.5
+    # The rest of the file's settings are kept.
+    assert record["scenario"]["controller"]["push_speed"] == 0.05
+
+
 @pytest.mark.parametrize(
     "args, needle",
     [

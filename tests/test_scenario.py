@@ -10,6 +10,7 @@ from drake_tactile.scenario import (
     SCENARIO_DIR,
     ScenarioError,
     load_scenario,
+    override_scenario,
     scenario_names,
 )
 
@@ -53,6 +54,67 @@ def test_bad_scenarios_raise_one_line_errors(text, fragment):
     assert "\n" not in str(info.value)
 
 
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("name: x\ncontroller: 3", "plain value 3"),
+        ("name: x\nseed: abc", "abc"),
+        ("name: x\nstrategy: {desired_normals: 3}", "not iterable"),
+    ],
+)
+def test_wrongly_typed_sections_raise_scenario_errors(text, fragment):
+    """Shapes pydrake's loader rejects with AssertionError / TypeError."""
+    with pytest.raises(ScenarioError, match="bad scenario") as info:
+        load_scenario(text)
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_override_merges_dotted_keys_into_a_copy():
+    base = load_scenario("pr2_bowl_normal_finding")
+    changed = override_scenario(
+        base,
+        [
+            "controller.compliance=0.5",
+            "strategy.desired_normals=[[0, 1, 0]]",
+            "robot.max_tip_height=null",
+            "stop.max_travel=1.5",
+        ],
+    )
+    assert changed.controller.compliance == 0.5
+    assert changed.strategy.desired_normals == [[0.0, 1.0, 0.0]]
+    assert changed.robot.max_tip_height is None
+    assert changed.stop.max_travel == 1.5
+    # Everything else, in the same sections too, is the file's.
+    assert changed.controller.max_step == base.controller.max_step == 0.02
+    assert changed.robot.min_tip_height == base.robot.min_tip_height
+    assert changed.strategy.z_limit == base.strategy.z_limit
+    assert changed.object == base.object
+    # The input is not modified.
+    assert base.controller.compliance == 0.8
+    assert base.robot.max_tip_height == 0.615
+
+
+@pytest.mark.parametrize(
+    "assignment, fragment",
+    [
+        ("controller.complance=1", "complance"),
+        ("controller.compliance=abc", "abc"),
+        ("controller.compliance=[1", "bad YAML value"),
+        ("controller=3", "plain value 3"),
+        ("controller", "KEY=VALUE"),
+        ("=3", "KEY=VALUE"),
+        ("controller..compliance=1", "KEY=VALUE"),
+        ("gp.length_scale=-1", "gp.length_scale"),
+        ("strategy.kind=zigzag", "unknown strategy"),
+    ],
+)
+def test_bad_overrides_raise_one_line_errors(assignment, fragment):
+    with pytest.raises(ScenarioError) as info:
+        override_scenario(load_scenario("box_greedy"), [assignment])
+    assert fragment in str(info.value)
+    assert "\n" not in str(info.value)
+
+
 def test_unknown_name_lists_shipped_scenarios():
     with pytest.raises(ScenarioError, match="box_greedy"):
         load_scenario("no_such_scenario")
@@ -79,6 +141,14 @@ def _cli(*args):
         (
             ["explore", "--scenario", "box_greedy", "--object", "missing.obj"],
             "mesh file not found",
+        ),
+        (
+            ["explore", "--scenario", "box_greedy", "--set", "gp.lenght_scale=1"],
+            "lenght_scale",
+        ),
+        (
+            ["explore", "--scenario", "box_greedy", "--set", "controller=3"],
+            "plain value 3",
         ),
     ],
 )
