@@ -46,7 +46,9 @@ from pydrake.multibody.tree import (
     WeldJoint,
 )
 from pydrake.solvers import Solve
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import MatrixGain
 
 # --- files -----------------------------------------------------------------
 
@@ -393,12 +395,7 @@ def counterbalance_torque(
     """
     if handles is None:
         handles = find_pr2_handles(plant)
-    return _counterbalance(
-        plant, context, _velocity_indices(handles.counterbalanced_joints), fraction
-    )
-
-
-def _counterbalance(plant, context, indices: np.ndarray, fraction: float):
+    indices = _velocity_indices(handles.counterbalanced_joints)
     tau_g = plant.CalcGravityGeneralizedForces(context)
     tau = np.zeros(plant.num_velocities())
     tau[indices] = -fraction * tau_g[indices]
@@ -416,15 +413,22 @@ def static_arm_torque(
     return -tau_g[handles.arm_velocity_indices()]
 
 
-class Pr2Counterbalance(LeafSystem):
+class Pr2Counterbalance(Diagram):
     """The PR2 arm counterbalance, :func:`counterbalance_torque` as a system.
 
     ``state`` is the plant's full state (``plant.get_state_output_port()``);
     ``generalized_force`` (nv,) goes to the plant's
     ``get_applied_generalized_force_input_port()`` (through an Adder if other
-    applied forces share that port). The system keeps its own plant context
-    built from the plant's defaults, so parameter changes made in the
-    diagram's context (e.g. masses) are not seen.
+    applied forces share that port).
+
+    It is assembled from Drake's C++ systems, so nothing of it runs in
+    Python at the plant's 1 kHz: ``InverseDynamics`` in gravity-compensation
+    mode gives ``-tau_g(q)`` on every joint, and a ``MatrixGain`` keeps
+    ``fraction`` of the counterbalanced joints' entries (left out when that
+    is every joint at fraction 1, as for the welded-base PR2 here). Like
+    :func:`counterbalance_torque` it uses the plant's default parameters,
+    so parameter changes made in the diagram's context (e.g. masses) are
+    not seen.
 
     .. pydrake_system::
 
@@ -445,29 +449,26 @@ class Pr2Counterbalance(LeafSystem):
         super().__init__()
         if not plant.is_finalized():
             raise ValueError("Pr2Counterbalance needs a finalized plant")
-        self._plant = plant
-        self._handles = find_pr2_handles(plant) if handles is None else handles
-        self._fraction = float(fraction)
-        self._plant_context = plant.CreateDefaultContext()
-        self._indices = _velocity_indices(self._handles.counterbalanced_joints)
-        self._nq = plant.num_positions()
-        self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
-        self.DeclareVectorOutputPort(
-            "generalized_force",
-            plant.num_velocities(),
-            self._calc,
-            prerequisites_of_calc={self._state.ticket()},
+        handles = find_pr2_handles(plant) if handles is None else handles
+        nv = plant.num_velocities()
+        selection = np.zeros((nv, nv))
+        indices = _velocity_indices(handles.counterbalanced_joints)
+        selection[indices, indices] = float(fraction)
+        builder = DiagramBuilder()
+        gravity = builder.AddNamedSystem(
+            "gravity_compensation",
+            InverseDynamics(
+                plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation
+            ),
         )
-
-    def _calc(self, context: Context, output: BasicVector) -> None:
-        # Gravity depends on the positions only.
-        q = self._state.Eval(context)[: self._nq]
-        self._plant.SetPositions(self._plant_context, q)
-        output.SetFromVector(
-            _counterbalance(
-                self._plant, self._plant_context, self._indices, self._fraction
-            )
-        )
+        builder.ExportInput(gravity.get_input_port_estimated_state(), "state")
+        output = gravity.get_output_port_generalized_force()
+        if not np.array_equal(selection, np.eye(nv)):
+            gain = builder.AddNamedSystem("selection", MatrixGain(selection))
+            builder.Connect(output, gain.get_input_port())
+            output = gain.get_output_port()
+        builder.ExportOutput(output, "generalized_force")
+        builder.BuildInto(self)
 
 
 # --- inverse kinematics ----------------------------------------------------

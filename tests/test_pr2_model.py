@@ -246,6 +246,34 @@ def test_without_counterbalance_the_shoulder_needs_more_than_its_limit(explorati
     )
 
 
+@pytest.mark.parametrize(
+    "planar_base, fraction", [(False, 1.0), (False, 0.7), (True, 1.0)]
+)
+def test_counterbalance_system_matches_the_function(planar_base, fraction):
+    """The system (Drake's InverseDynamics, plus a MatrixGain unless it
+    counterbalances every joint fully) equals counterbalance_torque."""
+    _, plant, _, handles = _pr2_plant(
+        planar_base=planar_base, weld_fixed_joints=not planar_base
+    )
+    plant.Finalize()
+    system = pr2.Pr2Counterbalance(plant=plant, handles=handles, fraction=fraction)
+    has_gain = any(s.get_name() == "selection" for s in system.GetSystems())
+    assert has_gain == (planar_base or fraction != 1.0)
+    system_context = system.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        x = rng.uniform(-1.0, 1.0, plant.num_multibody_states())
+        plant.SetPositionsAndVelocities(plant_context, x)
+        expected = pr2.counterbalance_torque(
+            plant, plant_context, handles, fraction=fraction
+        )
+        system.GetInputPort("state").FixValue(system_context, x)
+        got = system.GetOutputPort("generalized_force").Eval(system_context)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+        assert np.abs(expected).max() > 1.0  # gravity is really there
+
+
 def _hold(with_counterbalance: bool, duration: float = 1.0):
     """Joint PD (within the effort limits) at the hold pose, from a small
     offset, for ``duration`` seconds; returns ball drift and PD torques."""
