@@ -291,8 +291,10 @@ def override_scenario(scenario: Scenario, assignments) -> Scenario:
             )
         try:
             value = yaml_load(data=f"value: {value_text}")["value"]
-        except Exception as e:  # PyYAML's parser errors have no common base here
-            first = str(e).strip().splitlines()[0] if str(e).strip() else type(e)
+        except Exception as e:  # PyYAML's yaml.YAMLError; PyYAML is not imported here
+            first = (
+                str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            )
             raise ScenarioError(
                 f"bad YAML value in override '{assignment}': {first}"
             ) from None

@@ -190,8 +190,8 @@ class TactileSensor(LeafSystem):
             # Sampled ports read zero before the plant's first step.
             return np.zeros(3), np.zeros(3)
         R = pose.rotation().matrix() @ R_BJc
-        # The weld's force on the tip balances contact and the tip's weight;
-        # coeffs = [torque; force] of the weld on the wrist side.
+        # The weld's force on the tip balances contact and the tip's weight
+        # (coeffs: the SpatialForce's [torque; force]).
         force = -(R @ coeffs[3:]) - self._tip_weight
         torque = -(R @ coeffs[:3])
         return force, torque
