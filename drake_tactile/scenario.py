@@ -168,6 +168,10 @@ class ControllerConfig:
     kd_rotation: float = 1.0
     # Compliance weight gamma of eq. (22) [-].
     compliance: float = 1.0
+    # How the compliance acts: "joint" is the paper's P Kp P, (21)-(23);
+    # "cartesian" blends the tip's Cartesian stiffness toward its
+    # tangent-plane part (control/joint_pd.py, docs/controller.md).
+    compliance_mode: str = "joint"
     # Limit-force law: normal force cap [N], gain, decay time [s].
     force_limit: float = 3.0
     limit_force_gain: float = 50.0
@@ -220,6 +224,7 @@ _ROBOTS = ("cylinder", "pr2")
 _STRATEGIES = ("greedy", "global")
 _ACQUISITIONS = ("variance", "normal_finding")
 _SENSOR_MODES = ("contact_point", "wrist_force")
+_COMPLIANCE_MODES = ("joint", "cartesian")
 
 
 def scenario_names() -> list[str]:
@@ -332,6 +337,11 @@ def validate_scenario(s: Scenario) -> None:
     _check(
         s.strategy.acquisition in _ACQUISITIONS,
         f"unknown acquisition '{s.strategy.acquisition}'; use {_ACQUISITIONS}",
+    )
+    _check(
+        s.controller.compliance_mode in _COMPLIANCE_MODES,
+        f"unknown controller.compliance_mode '{s.controller.compliance_mode}'; "
+        f"use {_COMPLIANCE_MODES}",
     )
     _check(
         s.sensor.mode in _SENSOR_MODES,

@@ -8,6 +8,7 @@ import pytest
 
 from drake_tactile.control.ik import solve_ik
 from drake_tactile.control.joint_pd import (
+    cartesian_compliant_stiffness,
     compliance_projector,
     compliant_stiffness,
     contact_compliance_direction,
@@ -414,6 +415,64 @@ def test_compliant_stiffness_vector_and_matrix_agree():
     np.testing.assert_allclose(K_vec, P @ np.diag(k) @ P, atol=1e-12)
     # gamma = 1: no stiffness along p.
     np.testing.assert_allclose(compliant_stiffness(k, p, 1.0) @ p, 0.0, atol=1e-10)
+
+
+def _pr2_like(seed):
+    rng = np.random.default_rng(seed)
+    kp = np.array([150.0, 150.0, 60.0, 60.0, 20.0, 20.0, 6.0])
+    J = rng.normal(size=(3, 7))
+    n = rng.normal(size=3)
+    return kp, J, n / np.linalg.norm(n)
+
+
+@pytest.mark.parametrize("gamma", [0.3, 0.8])
+def test_cartesian_compliance_gives_the_blended_tip_stiffness(gamma):
+    """Closed form: the tip stiffness (J Kp_hat^-1 J^T)^-1 of the result is
+    (1 - gamma) K_x + gamma P_t K_x P_t, for a redundant arm."""
+    kp, J, n = _pr2_like(1)
+    K_hat = cartesian_compliant_stiffness(kp, J, n, gamma)
+    np.testing.assert_allclose(K_hat, K_hat.T, atol=1e-10)
+    assert np.linalg.eigvalsh(K_hat).min() > 0.0
+    K_x = np.linalg.inv(J @ np.diag(1.0 / kp) @ J.T)
+    P_t = np.eye(3) - np.outer(n, n)
+    expected = (1.0 - gamma) * K_x + gamma * P_t @ K_x @ P_t
+    tip = np.linalg.inv(J @ np.linalg.inv(K_hat) @ J.T)
+    np.testing.assert_allclose(tip, expected, rtol=1e-9, atol=1e-9)
+    # The same from a matrix Kp.
+    np.testing.assert_allclose(
+        cartesian_compliant_stiffness(np.diag(kp), J, n, gamma), K_hat, atol=1e-10
+    )
+
+
+def test_cartesian_compliance_at_gamma_one():
+    kp, J, n = _pr2_like(2)
+    K_hat = cartesian_compliant_stiffness(kp, J, n, 1.0)
+    assert np.linalg.eigvalsh(K_hat).min() > -1e-9  # positive semi-definite
+    # A normal tip displacement made the cheapest way for Kp (the
+    # Kp-weighted pseudo-inverse) costs no torque at all ...
+    Kp_inv = np.diag(1.0 / kp)
+    J_sharp = Kp_inv @ J.T @ np.linalg.inv(J @ Kp_inv @ J.T)
+    np.testing.assert_allclose(K_hat @ (J_sharp @ n), 0.0, atol=1e-9)
+    # ... while the paper's P Kp P leaves a tangential force for it when
+    # K_x is anisotropic (here, as on the PR2).
+    paper = compliant_stiffness(kp, contact_compliance_direction(J, n), 1.0)
+    force = np.linalg.pinv(J.T) @ (paper @ (J_sharp @ n))
+    assert np.linalg.norm(force - (force @ n) * n) > 1.0
+    # Null-space motion keeps the full joint stiffness.
+    null = np.linalg.svd(J)[2][3:].T
+    np.testing.assert_allclose(K_hat @ null, np.diag(kp) @ null, atol=1e-9)
+
+
+def test_cartesian_compliance_degenerate_inputs():
+    kp, J, n = _pr2_like(3)
+    np.testing.assert_array_equal(
+        cartesian_compliant_stiffness(kp, J, n, 0.0), np.diag(kp)
+    )
+    np.testing.assert_array_equal(
+        cartesian_compliant_stiffness(kp, J, np.zeros(3), 1.0), np.diag(kp)
+    )
+    with pytest.raises(ValueError, match="gamma"):
+        cartesian_compliant_stiffness(kp, J, n, 1.2)
 
 
 def test_contact_compliance_direction():

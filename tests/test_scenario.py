@@ -106,6 +106,7 @@ def test_override_merges_dotted_keys_into_a_copy():
         ("controller..compliance=1", "KEY=VALUE"),
         ("gp.length_scale=-1", "gp.length_scale"),
         ("strategy.kind=zigzag", "unknown strategy"),
+        ("controller.compliance_mode=cart", "unknown controller.compliance_mode"),
     ],
 )
 def test_bad_overrides_raise_one_line_errors(assignment, fragment):

@@ -762,6 +762,39 @@ def test_joint_pd_torque_is_eqs_20_to_22():
     np.testing.assert_allclose(u, tau, rtol=1e-12, atol=1e-9)
 
 
+def test_joint_pd_cartesian_compliance_mode():
+    """compliance_mode=cartesian: Kp_hat of cartesian_compliant_stiffness,
+    so a purely normal joint offset of the tip makes no stiffness torque."""
+    plant, spec, _ = cylinder_plant()
+    config = ControllerConfig(compliance=1.0, compliance_mode="cartesian")
+    controller = joint_controller(plant, spec, config)
+    context = controller.CreateDefaultContext()
+    q = spec.q_nominal + np.r_[0.01, -0.02, 0.0, 0.1, -0.2, 0.3]
+    n = np.array([0.3, -0.8, 0.5])
+    n /= np.linalg.norm(n)
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
+    controller.GetInputPort("surface_normal").FixValue(context, n)
+    controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    kp = np.r_[[config.kp_translation] * 3, [config.kp_rotation] * 3]
+    gravity = np.zeros(6)
+    gravity[2] = MASS_BELOW_Z_JOINT * G
+
+    def torque(dq):
+        controller.GetInputPort("desired_state").FixValue(
+            context, np.r_[q + dq, np.zeros(6)]
+        )
+        return np.array(controller.GetOutputPort("actuation").Eval(context)) - gravity
+
+    # The tip sits at the rotation centre: J_pos = [I 0], K_x = 300 I.
+    normal = np.r_[0.01 * n, 0.0, 0.0, 0.0]
+    np.testing.assert_allclose(torque(normal), 0.0, atol=1e-9)
+    tangent = np.cross(n, [0.0, 0.0, 1.0])
+    sideways = np.r_[0.01 * tangent, 0.0, 0.0, 0.0]
+    np.testing.assert_allclose(torque(sideways), kp * sideways, rtol=1e-9, atol=1e-9)
+    rotation = np.r_[0.0, 0.0, 0.0, 0.02, 0.0, 0.0]
+    np.testing.assert_allclose(torque(rotation), kp * rotation, rtol=1e-9, atol=1e-9)
+
+
 def test_joint_controller_holds_the_robot_against_gravity():
     # q* = q, qdot* = 0, and the compliance direction along z (a floor
     # normal): the z stiffness is projected away, so only the gravity

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "cartesian_compliant_stiffness",
     "compliance_projector",
     "compliant_stiffness",
     "contact_compliance_direction",
@@ -53,6 +54,47 @@ def compliant_stiffness(kp_base, p: np.ndarray, gamma: float) -> np.ndarray:
         # P diag(k) P without forming diag(k); a scalar k broadcasts too.
         return (P * kp_base) @ P
     return P @ kp_base @ P
+
+
+def cartesian_compliant_stiffness(
+    kp_base, J_pos: np.ndarray, n: np.ndarray, gamma: float
+) -> np.ndarray:
+    """A joint stiffness whose tip stiffness is compliant along n only, (n, n).
+
+    ``Kp_hat = Kp - gamma J^T (K_x - P_t K_x P_t) J`` with the tip's
+    Cartesian stiffness ``K_x = (J Kp^-1 J^T)^-1`` and ``P_t = I - n n^T``.
+    By the Woodbury identity the tip stiffness of ``Kp_hat`` is exactly
+    ``(1 - gamma) K_x + gamma P_t K_x P_t``: at gamma = 1 a normal
+    displacement produces no force at all and a tangential one no normal
+    force, while the arm's null-space stiffness is Kp's. The paper's
+    ``P Kp P`` of (21)-(23) removes only the *normal* force of a normal
+    displacement; when K_x is not isotropic (the PR2's joint gains span
+    150 to 6 N m/rad) the tangential force of that displacement stays and
+    can cancel the sideways push (docs/controller.md).
+
+    Args:
+        kp_base: joint stiffness, a vector (n,) (diagonal) or a matrix (n, n),
+            symmetric positive definite.
+        J_pos: the tip's translational Jacobian (3, n).
+        n: the surface normal (3,); normalised here.
+        gamma: compliance in [0, 1].
+    """
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
+    J = np.asarray(J_pos, dtype=float)
+    kp = np.asarray(kp_base, dtype=float)
+    Kp = np.diag(kp) if kp.ndim <= 1 else kp
+    if kp.ndim == 0:
+        Kp = kp * np.eye(J.shape[1])
+    n = np.asarray(n, dtype=float).reshape(3)
+    norm = float(np.sqrt(n @ n))
+    if norm < 1e-12 or gamma == 0.0:
+        return Kp.copy()
+    n = n / norm
+    K_x = np.linalg.pinv(J @ np.linalg.solve(Kp, J.T), hermitian=True)
+    P_t = np.eye(3) - np.outer(n, n)
+    removed = K_x - P_t @ K_x @ P_t
+    return Kp - gamma * (J.T @ removed @ J)
 
 
 def contact_compliance_direction(J_pos: np.ndarray, n: np.ndarray) -> np.ndarray:

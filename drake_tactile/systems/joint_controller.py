@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_tactile.control.joint_pd import (
+    cartesian_compliant_stiffness,
     compliant_stiffness,
     contact_compliance_direction,
     pd_torque,
@@ -129,8 +130,14 @@ class JointPdLimitForceController(LeafSystem):
         q, v = state[: self._nq], state[self._nq :]
         plant, ctx = self._plant, self._plant_context
         _, J = tip_kinematics(plant, ctx, self._tip_frame, q)
-        p = contact_compliance_direction(J, self._surface_normal.Eval(context))
-        kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
+        normal = self._surface_normal.Eval(context)
+        if self._config.compliance_mode == "cartesian":
+            kp_hat = cartesian_compliant_stiffness(
+                self._kp, J, normal, self._config.compliance
+            )
+        else:
+            p = contact_compliance_direction(J, normal)
+            kp_hat = compliant_stiffness(self._kp, p, self._config.compliance)
         s = context.get_discrete_state(self._force_state).get_value()
         # From the pre-update state: the value _update_force stores at this
         # step, so the proportional term acts without a step's delay.
