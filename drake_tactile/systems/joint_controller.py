@@ -70,6 +70,11 @@ class JointPdLimitForceController(LeafSystem):
         self._B = plant.MakeActuationMatrix()
         self._kp = np.asarray(spec.kp, dtype=float)
         self._kd = np.asarray(spec.kd, dtype=float)
+        if config.compliance_mode == "cartesian" and not np.all(self._kp > 0.0):
+            raise ValueError(
+                "compliance_mode 'cartesian' needs a positive stiffness on every "
+                f"joint; the robot's kp is {self._kp.tolist()}"
+            )
         self._limit = LimitForceConfig(
             force_limit=config.force_limit,
             gain=config.limit_force_gain,
