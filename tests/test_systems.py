@@ -7,6 +7,7 @@ closed forms, hand computations or finite differences.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -793,6 +794,18 @@ def test_joint_pd_cartesian_compliance_mode():
     np.testing.assert_allclose(torque(sideways), kp * sideways, rtol=1e-9, atol=1e-9)
     rotation = np.r_[0.0, 0.0, 0.0, 0.02, 0.0, 0.0]
     np.testing.assert_allclose(torque(rotation), kp * rotation, rtol=1e-9, atol=1e-9)
+
+
+def test_cartesian_compliance_needs_stiffness_on_every_joint():
+    plant, spec, _ = cylinder_plant()
+    kp = np.array(spec.kp, dtype=float)
+    kp[4] = 0.0
+    with pytest.raises(ValueError, match="positive stiffness on every joint"):
+        joint_controller(
+            plant,
+            dataclasses.replace(spec, kp=kp),
+            ControllerConfig(compliance_mode="cartesian"),
+        )
 
 
 def test_joint_controller_holds_the_robot_against_gravity():
