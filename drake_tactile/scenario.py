@@ -260,6 +260,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return scenario
 
 
+def _first_line(e: Exception) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
 def _load_typed(data: str, what: str, defaults: Scenario | None = None) -> Scenario:
     """``yaml_load_typed`` into a Scenario; any schema error -> ScenarioError."""
     try:
@@ -270,8 +275,7 @@ def _load_typed(data: str, what: str, defaults: Scenario | None = None) -> Scena
         # pydrake's loader asserts when a mapping is given a scalar.
         raise ScenarioError(f"{what}: a section got the plain value {e}") from None
     except (RuntimeError, ValueError, TypeError) as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ScenarioError(f"{what}: {first}") from None
+        raise ScenarioError(f"{what}: {_first_line(e)}") from None
 
 
 def override_scenario(scenario: Scenario, assignments) -> Scenario:
@@ -297,11 +301,8 @@ def override_scenario(scenario: Scenario, assignments) -> Scenario:
         try:
             value = yaml_load(data=f"value: {value_text}")["value"]
         except Exception as e:  # PyYAML's yaml.YAMLError; PyYAML is not imported here
-            first = (
-                str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-            )
             raise ScenarioError(
-                f"bad YAML value in override '{assignment}': {first}"
+                f"bad YAML value in override '{assignment}': {_first_line(e)}"
             ) from None
         tree = value
         for part in reversed(parts):

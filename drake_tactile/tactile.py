@@ -28,18 +28,7 @@ def contact_point_on_sphere(centre, radius, force, torque) -> np.ndarray:
     if not np.isfinite(ff) or ff < 1e-18:
         return c.copy()
     u = f / np.sqrt(ff)
-    # f x tau / |f|^2: the line's closest point to the centre. Written out:
-    # np.cross costs ~15 us on 3-vectors, and this runs at 1 kHz.
-    offset = (
-        np.array(
-            [
-                f[1] * tau[2] - f[2] * tau[1],
-                f[2] * tau[0] - f[0] * tau[2],
-                f[0] * tau[1] - f[1] * tau[0],
-            ]
-        )
-        / ff
-    )
+    offset = np.cross(f, tau) / ff  # closest point of the line to the centre
     dist2 = float(offset @ offset)
     if dist2 >= radius * radius:
         # The torque is inconsistent with a surface contact (noise): fall back

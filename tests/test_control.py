@@ -442,6 +442,12 @@ def test_cartesian_compliance_gives_the_blended_tip_stiffness(gamma):
     np.testing.assert_allclose(
         cartesian_compliant_stiffness(np.diag(kp), J, n, gamma), K_hat, atol=1e-10
     )
+    # A scalar Kp is k I.
+    np.testing.assert_allclose(
+        cartesian_compliant_stiffness(40.0, J, n, gamma),
+        cartesian_compliant_stiffness(np.full(7, 40.0), J, n, gamma),
+        atol=1e-10,
+    )
 
 
 def test_cartesian_compliance_at_gamma_one():

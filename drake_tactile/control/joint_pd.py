@@ -73,8 +73,8 @@ def cartesian_compliant_stiffness(
     can cancel the sideways push (docs/controller.md).
 
     Args:
-        kp_base: joint stiffness, a vector (n,) (diagonal) or a matrix (n, n),
-            symmetric positive definite.
+        kp_base: joint stiffness, a scalar, a vector (n,) (diagonal) or a
+            matrix (n, n), symmetric positive definite.
         J_pos: the tip's translational Jacobian (3, n).
         n: the surface normal (3,); normalised here.
         gamma: compliance in [0, 1].
@@ -83,9 +83,9 @@ def cartesian_compliant_stiffness(
         raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
     J = np.asarray(J_pos, dtype=float)
     kp = np.asarray(kp_base, dtype=float)
-    Kp = np.diag(kp) if kp.ndim <= 1 else kp
     if kp.ndim == 0:
-        Kp = kp * np.eye(J.shape[1])
+        kp = np.full(J.shape[1], float(kp))
+    Kp = np.diag(kp) if kp.ndim == 1 else kp
     n = np.asarray(n, dtype=float).reshape(3)
     norm = float(np.sqrt(n @ n))
     if norm < 1e-12 or gamma == 0.0:
