@@ -843,13 +843,24 @@ class _Arc:
         return self.point(np.linspace(0.0, 1.0, k + 1))
 
 
+def _mirrored(e, height: float):
+    """Profile element ``e`` mirrored in the plane ``z = height / 2`` and
+    traversed the other way (so a mirrored, reversed chain keeps the solid on
+    its left)."""
+    if isinstance(e, _Segment):
+        return _Segment((e.p1[0], height - e.p1[1]), (e.p0[0], height - e.p0[1]))
+    return _Arc((e.c[0], height - e.c[1]), e.rho, -e.phi1, -e.phi0)
+
+
 class _Profile:
     """Open profile chain from the axis (r = 0) back to the axis, with the
     solid on its left; the solid is the region it bounds with the axis."""
 
-    def __init__(self, elements, support: int | None = None):
+    def __init__(self, elements, support: int | tuple[int, ...] | None = None):
         self.elements = list(elements)
-        self.support = support
+        if isinstance(support, int):
+            support = (support,)
+        self.support = None if support is None else list(support)
         n = len(self.elements)
         for i in range(n - 1):
             gap = np.hypot(*(self.elements[i].end - self.elements[i + 1].start))
@@ -985,10 +996,18 @@ class _RevolutionObject(GroundTruthObject):
         return self._profile.mesh(tol)
 
     def _support_local(self, Q, tol):
-        seg = self._profile.elements[self._profile.support]
-        z0, r1 = seg.p0[1], max(seg.p0[0], seg.p1[0])
         r = np.hypot(Q[:, 0], Q[:, 1])
-        return (np.abs(Q[:, 2] - z0) <= tol) & (r <= r1 + tol)
+        elements = [self._profile.elements[i] for i in self._profile.support]
+        if len(elements) == 1 and isinstance(elements[0], _Segment):
+            seg = elements[0]  # a flat face on the support plane
+            z0, r1 = seg.p0[1], max(seg.p0[0], seg.p1[0])
+            return (np.abs(Q[:, 2] - z0) <= tol) & (r <= r1 + tol)
+        rz = np.stack([r, Q[:, 2]], axis=1)
+        near = np.zeros(len(Q), dtype=bool)
+        for e in elements:
+            c = e.closest(rz)[0]
+            near |= np.sum((rz - c) ** 2, axis=1) <= tol * tol
+        return near
 
     @property
     def volume(self):
@@ -1066,6 +1085,14 @@ class SaladBowl(_RevolutionObject):
     dimensions exactly.  The bowl is open on top (hollow, non-convex);
     distances and closest points are exact (distance to segments and arcs in
     the meridian plane, rotated back).
+
+    ``upside_down=True`` turns the same bowl over: it rests on its rim,
+    ``position`` is the centre of the rim circle on the table top, and the
+    profile is mirrored in ``z = height / 2`` (the foot becomes the flat top
+    at ``z = height``).  The hollow then faces the table and can never be
+    touched: the inner wall and floor are its support part (excluded from
+    ``sample_surface`` and flagged by ``is_support``), and what is left is a
+    convex dome.
     """
 
     name = "salad_bowl"
@@ -1077,6 +1104,7 @@ class SaladBowl(_RevolutionObject):
         wall_thickness=0.006,
         foot_diameter=0.10,
         position=(0.0, 0.0, 0.0),
+        upside_down=False,
     ):
         super().__init__(position)
         D = _positive(diameter, "salad bowl diameter")
@@ -1130,7 +1158,18 @@ class SaladBowl(_RevolutionObject):
         floor = _Segment(inner.end, (0.0, t))
         # snap the exact junction points so the chain is connected
         rim.start, rim.end = outer.end, inner.start
-        self._profile = _Profile([foot, outer, rim, inner, floor], support=0)
+        self.upside_down = bool(upside_down)
+        if self.upside_down:
+            # Mirror z -> H - z and reverse the chain (the mirror flips the
+            # side the solid is on, the reversal flips it back).  Resting on
+            # its rim, the bowl's hollow faces the table: inner wall and
+            # floor can never be touched and count as the support part.
+            chain = [_mirrored(e, H) for e in (floor, inner, rim, outer, foot)]
+            for a, b in zip(chain[:-1], chain[1:], strict=True):
+                b.start = a.end
+            self._profile = _Profile(chain, support=(0, 1))
+        else:
+            self._profile = _Profile([foot, outer, rim, inner, floor], support=(0,))
         self.inner_floor_radius = r_if
 
     @property
@@ -1143,6 +1182,7 @@ class SaladBowl(_RevolutionObject):
             "height": self.height,
             "wall_thickness": self.wall_thickness,
             "foot_diameter": self.foot_diameter,
+            "upside_down": self.upside_down,
         }
 
     def _bounds_local(self):

@@ -38,6 +38,9 @@ class ObjectConfig:
     diameter: float | None = None
     # Salad bowl wall thickness [m].
     wall_thickness: float | None = None
+    # Salad bowl turned over, resting on its rim (position: rim centre on
+    # the table top).
+    upside_down: bool | None = None
     # Box / cylinder stand on a support plane (floor) instead of floating.
     on_support: bool | None = None
     # Watertight .obj/.stl file for shape "mesh" (relative to the scenario file).

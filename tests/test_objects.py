@@ -40,6 +40,7 @@ def _shapes(sphere_obj_path=None):
         ),
         "ellipsoid": Ellipsoid(radii=(0.2, 0.12, 0.07), position=(0.05, 0.0, 0.3)),
         "bowl": SaladBowl(position=(0.1, 0.0, 0.45)),
+        "bowl_over": SaladBowl(position=(0.0, -0.1, 0.5), upside_down=True),
     }
     if sphere_obj_path is not None:
         shapes["mesh"] = MeshObject(sphere_obj_path, position=(0.0, 0.0, 0.2))
@@ -51,7 +52,15 @@ def shapes(sphere_obj_path):
     return _shapes(sphere_obj_path)
 
 
-ANALYTIC = ["box", "box_support", "sphere", "cylinder", "ellipsoid", "bowl"]
+ANALYTIC = [
+    "box",
+    "box_support",
+    "sphere",
+    "cylinder",
+    "ellipsoid",
+    "bowl",
+    "bowl_over",
+]
 ALL = [*ANALYTIC, "mesh"]
 
 
@@ -248,6 +257,36 @@ def test_salad_bowl_shape_and_hollowness():
     foot = b.is_support([[0.04, 0.0, z0], [0.0, 0.0, z0 + t], [0.1, 0.0, z0]])
     assert foot.tolist() == [True, False, False]
     assert 0 < b.volume < math.pi * 0.15**2 * 0.09 / 4
+
+
+def test_salad_bowl_upside_down_is_the_mirror_image():
+    z0, H = 0.45, 0.09
+    up = SaladBowl(position=(0.0, 0.0, z0))
+    over = SaladBowl(position=(0.0, 0.0, z0), upside_down=True)
+    t = over.wall_thickness
+    assert over.support_height == pytest.approx(z0)
+    np.testing.assert_allclose(over.bounds, up.bounds)
+    rng = np.random.default_rng(4)
+    P = rng.uniform(up.bounds[0] - 0.03, up.bounds[1] + 0.03, size=(3000, 3))
+    mirror = P * [1.0, 1.0, -1.0] + [0.0, 0.0, 2 * z0 + H]
+    np.testing.assert_allclose(
+        over.signed_distance(P), up.signed_distance(mirror), atol=1e-12
+    )
+    assert over.volume == pytest.approx(up.volume, rel=1e-12)
+    assert over.area == pytest.approx(up.area, rel=1e-12)
+    # the top (the foot) is solid; below it, the hollow facing the table
+    assert over.signed_distance([0.0, 0.0, z0 + H + 0.01])[0] == pytest.approx(0.01)
+    assert over.signed_distance([0.0, 0.0, z0 + H - t / 2])[0] == pytest.approx(-t / 2)
+    assert over.signed_distance([0.0, 0.0, z0 + 0.02])[0] > 0.0
+    # the hollow (inner floor and wall) is the part that can never be touched
+    hollow = over.is_support(
+        [[0.0, 0.0, z0 + H - t], [0.0, 0.0, z0 + H], [0.155, 0.0, z0 + 0.005]]
+    )
+    assert hollow.tolist() == [True, False, False]
+    S = over.sample_surface(5000, rng)
+    assert not over.is_support(S, 1e-9).any()
+    S_all = over.sample_surface(5000, rng, include_support=True)
+    assert over.is_support(S_all, 1e-9).mean() > 0.3
 
 
 def test_salad_bowl_rejects_bad_dimensions():
