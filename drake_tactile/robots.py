@@ -34,6 +34,19 @@ def tip_kinematics(plant, context, frame, q) -> tuple[np.ndarray, np.ndarray]:
     return x, J
 
 
+def tip_jacobian(plant, context, frame, q) -> np.ndarray:
+    """Sets q in ``context``; returns J_pos (3, nv) of ``tip_kinematics``
+    alone (the 1 kHz PD needs no position)."""
+    plant.SetPositions(context, q)
+    world = plant.world_frame()
+    return plant.CalcJacobianTranslationalVelocity(
+        context, JacobianWrtVariable.kV, frame, _ORIGIN, world, world
+    )
+
+
+_ORIGIN = np.zeros(3)
+
+
 def make_parser(plant) -> Parser:
     """A Parser that knows the ``drake_tactile`` package (models ship in-repo)."""
     parser = Parser(plant)

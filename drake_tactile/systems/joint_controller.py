@@ -16,7 +16,7 @@ from drake_tactile.control.limit_force import (
     limit_force_torque,
     limit_force_update,
 )
-from drake_tactile.robots import RobotSpec, tip_kinematics
+from drake_tactile.robots import RobotSpec, tip_jacobian
 from drake_tactile.scenario import ControllerConfig
 
 
@@ -70,6 +70,7 @@ class JointPdLimitForceController(LeafSystem):
         self._B = plant.MakeActuationMatrix()
         self._kp = np.asarray(spec.kp, dtype=float)
         self._kd = np.asarray(spec.kd, dtype=float)
+        self._kd_matrix = np.diag(self._kd)
         if config.compliance_mode == "cartesian" and not np.all(self._kp > 0.0):
             raise ValueError(
                 "compliance_mode 'cartesian' needs a positive stiffness on every "
@@ -134,7 +135,7 @@ class JointPdLimitForceController(LeafSystem):
         desired = self._desired_state.Eval(context)
         q, v = state[: self._nq], state[self._nq :]
         plant, ctx = self._plant, self._plant_context
-        _, J = tip_kinematics(plant, ctx, self._tip_frame, q)
+        J = tip_jacobian(plant, ctx, self._tip_frame, q)
         normal = self._surface_normal.Eval(context)
         if self._config.compliance_mode == "cartesian":
             kp_hat = cartesian_compliant_stiffness(
@@ -151,7 +152,7 @@ class JointPdLimitForceController(LeafSystem):
         u_f = limit_force_torque(s[0], J, s[1:4], self._limit, force)
         kd = self._kd
         if self._spec.cartesian_damping is not None:
-            kd = np.diag(kd) + self._spec.cartesian_damping * (J.T @ J)
+            kd = self._kd_matrix + self._spec.cartesian_damping * (J.T @ J)
         tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f)
         if self._spec.controller_gravity_compensation:
             tau -= plant.CalcGravityGeneralizedForces(ctx)
