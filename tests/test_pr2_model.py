@@ -368,3 +368,27 @@ def test_no_shipped_file_downloads_remote_models():
         if needle in path.read_text(errors="ignore"):
             hits.append(str(path.relative_to(REPO)))
     assert hits == []
+
+
+def test_tip_jacobian_matches_finite_differences_of_the_tip_position(exploration):
+    """J_pos of the 1 kHz PD (``tip_jacobian``) is ``tip_kinematics``' J and
+    the derivative of its tip position."""
+    from drake_tactile.robots import tip_jacobian, tip_kinematics
+
+    plant, _, handles = exploration
+    context = plant.CreateDefaultContext()
+    frame = handles.tool_frame
+    q = np.array([-0.3, 0.2, -1.0, -1.2, 0.4, -0.6, 0.3])
+    x, J = tip_kinematics(plant, context, frame, q)
+    np.testing.assert_array_equal(tip_jacobian(plant, context, frame, q), J)
+    h = 1e-6
+    fd = np.empty_like(J)
+    for k in range(len(q)):
+        e = np.zeros(len(q))
+        e[k] = h
+        fd[:, k] = (
+            tip_kinematics(plant, context, frame, q + e)[0]
+            - tip_kinematics(plant, context, frame, q - e)[0]
+        ) / (2 * h)
+    np.testing.assert_allclose(J, fd, atol=1e-8)
+    assert np.linalg.norm(J) > 0.1
