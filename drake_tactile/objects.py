@@ -996,16 +996,12 @@ class _RevolutionObject(GroundTruthObject):
         return self._profile.mesh(tol)
 
     def _support_local(self, Q, tol):
-        r = np.hypot(Q[:, 0], Q[:, 1])
-        elements = [self._profile.elements[i] for i in self._profile.support]
-        if len(elements) == 1 and isinstance(elements[0], _Segment):
-            seg = elements[0]  # a flat face on the support plane
-            z0, r1 = seg.p0[1], max(seg.p0[0], seg.p1[0])
-            return (np.abs(Q[:, 2] - z0) <= tol) & (r <= r1 + tol)
-        rz = np.stack([r, Q[:, 2]], axis=1)
+        """Points within ``tol`` of a support element (in the meridian plane,
+        which is the 3-D distance for a surface of revolution)."""
+        rz = np.stack([np.hypot(Q[:, 0], Q[:, 1]), Q[:, 2]], axis=1)
         near = np.zeros(len(Q), dtype=bool)
-        for e in elements:
-            c = e.closest(rz)[0]
+        for i in self._profile.support:
+            c = self._profile.elements[i].closest(rz)[0]
             near |= np.sum((rz - c) ** 2, axis=1) <= tol * tol
         return near
 

@@ -19,18 +19,18 @@ CYLINDER_URL = "package://drake_tactile/cylinder_robot/cylinder_robot.sdf"
 CYLINDER_TIP_RADIUS = 0.02
 
 
+_ORIGIN = np.zeros(3)
+
+
 def tip_kinematics(plant, context, frame, q) -> tuple[np.ndarray, np.ndarray]:
     """Sets q in ``context``; returns the frame origin (3,) and J_pos (3, nv).
 
     The translational Jacobian is with respect to v (= qdot for the robots
     here), expressed in world: the ``J_pos`` of eqs. (11)-(23).
     """
-    plant.SetPositions(context, q)
+    J = tip_jacobian(plant, context, frame, q)
     world = plant.world_frame()
-    x = plant.CalcPointsPositions(context, frame, np.zeros(3), world).reshape(3)
-    J = plant.CalcJacobianTranslationalVelocity(
-        context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
-    )
+    x = plant.CalcPointsPositions(context, frame, _ORIGIN, world).reshape(3)
     return x, J
 
 
@@ -42,9 +42,6 @@ def tip_jacobian(plant, context, frame, q) -> np.ndarray:
     return plant.CalcJacobianTranslationalVelocity(
         context, JacobianWrtVariable.kV, frame, _ORIGIN, world, world
     )
-
-
-_ORIGIN = np.zeros(3)
 
 
 def make_parser(plant) -> Parser:
