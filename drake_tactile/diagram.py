@@ -2,12 +2,14 @@
 
 ``build_exploration_diagram(scenario, meshcat=None)`` assembles
 
-    plant --contact/poses--> tactile_sensor --> gp_estimator (5 Hz)
+    plant --contact/poses/wrist--> tactile_sensor --> gp_estimator (5 Hz)
         --> strategy --> task_space_controller (100 Hz)
         --> joint_controller (1 kHz) --> plant
 
-with named subsystems and exported ports, and, when a Meshcat is given, the
-plant's MeshcatVisualizer and the SurfaceVisualizer.
+(plus ``tactile_sensor_accelerometer``, Drake's Accelerometer at the tip,
+whose reading the wrist mode uses to take the tip's load out), with named
+subsystems and exported ports, and, when a Meshcat is given, the plant's
+MeshcatVisualizer and the SurfaceVisualizer.
 """
 
 from __future__ import annotations
@@ -22,13 +24,14 @@ from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
 from drake_tactile.systems.monitor import ExplorationMonitor
 from drake_tactile.systems.strategy import ExplorationStrategy
-from drake_tactile.systems.tactile_sensor import TactileSensor
+from drake_tactile.systems.tactile_sensor import add_tactile_sensor
 from drake_tactile.systems.task_space import TaskSpaceController
 
 SUBSYSTEMS = (
     "plant",
     "scene_graph",
     "tactile_sensor",
+    "tactile_sensor_accelerometer",
     "gp_estimator",
     "strategy",
     "task_space_controller",
@@ -81,14 +84,13 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     spec = make_spec(plant, scenario, handles)
     plant.SetDefaultPositions(spec.q_nominal)
 
-    sensor = builder.AddNamedSystem(
-        "tactile_sensor",
-        TactileSensor(
-            plant=plant,
-            tip_body=spec.tip_body,
-            tip_radius=spec.tip_radius,
-            config=scenario.sensor,
-        ),
+    sensor = add_tactile_sensor(
+        builder,
+        plant,
+        tip_body=spec.tip_body,
+        tip_radius=spec.tip_radius,
+        config=scenario.sensor,
+        name="tactile_sensor",
     )
     estimator = builder.AddNamedSystem(
         "gp_estimator", GpSurfaceEstimator(config=scenario.gp)
@@ -130,13 +132,6 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     )
 
     connect = builder.Connect
-    connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
-    connect(
-        plant.get_contact_results_output_port(), sensor.GetInputPort("contact_results")
-    )
-    connect(
-        plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces")
-    )
     for name in ("in_contact", "contact_point", "tip_position"):
         connect(sensor.GetOutputPort(name), estimator.GetInputPort(name))
     connect(estimator.GetOutputPort("gp_model"), strategy.GetInputPort("gp_model"))

@@ -212,6 +212,16 @@ def run(
         "final_hausdorff_m": (
             _finite_or_none(final_errors.hausdorff) if final_errors else None
         ),
+        # The two directions of the Hausdorff distance: how far the learned
+        # surface strays from the object (estimate_to_truth) and how far
+        # the object's surface lies from the learned one (truth_to_estimate:
+        # large where a part was never touched).
+        "final_estimate_to_truth_m": (
+            _finite_or_none(final_errors.estimate_to_truth) if final_errors else None
+        ),
+        "final_truth_to_estimate_m": (
+            _finite_or_none(final_errors.truth_to_estimate) if final_errors else None
+        ),
         "final_p95_m": _finite_or_none(final_errors.p95) if final_errors else None,
         "final_mean_distance_m": (
             _finite_or_none(final_errors.mean) if final_errors else None

@@ -14,10 +14,23 @@ robot:
   torso_height: 0.10
   base_position: [0.0, 0.0, 0.0]
   # Beside the near side of the bowl, below the rim; the prior is "ahead" (+x).
-  initial_tip_position: [0.36, -0.19, 0.585]
+  # Measured (first 6 s): from 0.585 m the first greedy steps led down the
+  # flaring wall and squeezed the ball against the table (7.1 N at 1.4 s);
+  # from 0.59 m the ball stayed on the wall (largest force 3.5 N).
+  initial_tip_position: [0.36, -0.19, 0.59]
   approach_direction: [1.0, 0.0, 0.0]
-  # Workspace limit task: the ball centre stays above the lower wall band.
+  # Workspace limit task: the ball centre stays above the lower wall band
+  # and below the rim top (0.61 m), as in pr2_bowl_normal_finding. Measured
+  # (3 m, wrist reading compensated for the ball's inertia, start at 0.585):
+  # with the upper limit 0.615 every 30-degree sector of the bowl was
+  # touched, U fell steadily from 1.8 to 0.065 and the Hausdorff distance
+  # above z_limit was 7.4 cm; with none the ball climbed over the rim into
+  # the bowl, a 60-degree sector was never touched and U rose and fell
+  # (0.04 -> 0.26 -> 0.06), Hausdorff 13.3 cm; with 0.62 it got over the
+  # rim too (12.7 cm); 0.61 squeezed it into a band where it kept contact
+  # in 32 % of the samples.
   min_tip_height: 0.575
+  max_tip_height: 0.615
 sensor:
   # The PR2 inferred contact from its wrist force exceeding 1 N.
   mode: wrist_force

@@ -109,6 +109,9 @@ def test_run_json_has_the_documented_shape(first_run):
     assert math.isfinite(summary["final_uncertainty"])
     assert summary["final_uncertainty"] > 0
     assert 0 < summary["final_hausdorff_m"] < 1
+    assert summary["final_hausdorff_m"] == max(
+        summary["final_estimate_to_truth_m"], summary["final_truth_to_estimate_m"]
+    )
     assert summary["force_limit_n"] == scenario["controller"]["force_limit"]
     assert 0 < summary["max_contact_force_n"] < 5 * summary["force_limit_n"]
     assert 0 < summary["contact_fraction"] <= 1

@@ -46,7 +46,7 @@ from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
 from drake_tactile.systems.monitor import ExplorationMonitor
 from drake_tactile.systems.strategy import ExplorationStrategy
-from drake_tactile.systems.tactile_sensor import TactileSensor
+from drake_tactile.systems.tactile_sensor import add_tactile_sensor
 from drake_tactile.systems.task_space import TaskSpaceController
 from drake_tactile.systems.visualizer import PREFIX, SurfaceVisualizer
 
@@ -157,27 +157,14 @@ def sensor_rig(tmp_path, tip, push, compensate_gravity=True):
     plant.SetDefaultPositions(spec.q_nominal)
     sensors = {}
     for mode in ("contact_point", "wrist_force"):
-        sensor = builder.AddNamedSystem(
-            mode,
-            TactileSensor(
-                plant=plant,
-                tip_body=spec.tip_body,
-                tip_radius=spec.tip_radius,
-                config=SensorConfig(mode=mode, force_threshold=1.0),
-            ),
+        sensors[mode] = add_tactile_sensor(
+            builder,
+            plant,
+            tip_body=spec.tip_body,
+            tip_radius=spec.tip_radius,
+            config=SensorConfig(mode=mode, force_threshold=1.0),
+            name=mode,
         )
-        builder.Connect(
-            plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses")
-        )
-        builder.Connect(
-            plant.get_contact_results_output_port(),
-            sensor.GetInputPort("contact_results"),
-        )
-        builder.Connect(
-            plant.get_reaction_forces_output_port(),
-            sensor.GetInputPort("reaction_forces"),
-        )
-        sensors[mode] = sensor
     hold = builder.AddSystem(
         _HoldController(plant, spec.q_nominal, push, compensate_gravity)
     )
@@ -216,6 +203,27 @@ def test_sensor_sees_nothing_in_free_space(tmp_path):
         np.testing.assert_allclose(r["contact_force"], 0.0, atol=1e-6, err_msg=mode)
     point = read_sensor(sensors["contact_point"], context)["contact_point"]
     np.testing.assert_allclose(point, q[:3], atol=1e-12)
+
+
+def test_wrist_reading_is_compensated_for_the_tips_inertia(tmp_path):
+    # Pushed sideways through free space the robot accelerates; the weld
+    # carries the tip's m a, which a wrist force/torque sensor must not
+    # report as contact.
+    diagram, simulator, plant, sensors = sensor_rig(
+        tmp_path, tip=(0.05, -0.40, 0.03), push=np.array([40.0, 0.0, 0.0])
+    )
+    simulator.AdvanceTo(0.02)
+    context = simulator.get_context()
+    plant_context = plant.GetMyContextFromRoot(context)
+    tip = plant.GetBodyByName("tip")
+    A = plant.get_body_spatial_accelerations_output_port().Eval(plant_context)[
+        int(tip.index())
+    ]
+    inertial = tip.default_mass() * A.translational()
+    assert np.linalg.norm(inertial) > 0.5  # what an uncompensated sensor reads
+    r = read_sensor(sensors["wrist_force"], context)
+    np.testing.assert_allclose(r["contact_force"], 0.0, atol=1e-6)
+    assert r["in_contact"][0] == 0.0
 
 
 def test_sensor_pushed_against_the_side_face(tmp_path):

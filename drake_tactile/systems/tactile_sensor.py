@@ -7,6 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.sensors import Accelerometer
 
 from drake_tactile.scenario import SensorConfig
 from drake_tactile.tactile import contact_point_on_sphere
@@ -21,9 +22,16 @@ class TactileSensor(LeafSystem):
       force-weighted centroid of the tip's contact patches.
     - ``wrist_force``: what the PR2 had. The reaction force and torque of
       the weld between the tip and the wrist (a simulated force/torque
-      sensor, with the tip's weight calibrated out) give the line of
-      action of the contact force; the contact point is where that line
-      enters the known tip sphere.
+      sensor) give the line of action of the contact force; the contact
+      point is where that line enters the known tip sphere. The force is
+      compensated for the tip's load, as force/torque sensors are: its
+      weight and its inertia, m times the proper acceleration (a - g) that
+      an accelerometer at the tip's centre of mass reads (``tip_acceleration``,
+      Drake's ``Accelerometer``). Without the inertia term the arm's
+      vibration reads as contact: a 500 Hz vibration of 20 um gives the 50 g
+      ball an m a of 10 N, which the limit-force law fed back. The torque
+      is not compensated for the tip's angular inertia (the ball's is
+      1.8e-5 kg m^2); it only places the 5 Hz contact point.
 
     Contact is declared when the force magnitude exceeds the threshold (the
     paper: 1 N). ``contact_force`` is the force the object applies to the tip,
@@ -36,6 +44,7 @@ class TactileSensor(LeafSystem):
         - body_poses
         - contact_results
         - reaction_forces
+        - tip_acceleration
         output_ports:
         - in_contact
         - contact_point
@@ -48,7 +57,7 @@ class TactileSensor(LeafSystem):
         self._config = config
         self._tip_index = int(tip_body.index())
         self._tip_radius = float(tip_radius)
-        self._tip_weight = tip_body.default_mass() * np.array([0.0, 0.0, -9.81])
+        self._tip_mass = tip_body.default_mass()
         inspector_ids = plant.GetCollisionGeometriesForBody(tip_body)
         self._tip_geometries = {int(g.get_value()) for g in inspector_ids}
         self._wrist = None
@@ -65,6 +74,11 @@ class TactileSensor(LeafSystem):
             if not welds:
                 raise ValueError("wrist_force mode needs a joint with the tip as child")
             joint = welds[0]
+            com = np.asarray(tip_body.default_com(), dtype=float)
+            if np.linalg.norm(com) > 1e-9:
+                raise ValueError(
+                    "wrist_force mode needs the tip's centre of mass at its body origin"
+                )
             X_BJc = joint.frame_on_child().GetFixedPoseInBodyFrame()
             self._wrist = (ordinals[int(joint.index())], X_BJc.rotation().matrix())
 
@@ -77,6 +91,7 @@ class TactileSensor(LeafSystem):
         self._reaction_forces = self.DeclareAbstractInputPort(
             "reaction_forces", plant.get_reaction_forces_output_port().Allocate()
         )
+        self._tip_acceleration = self.DeclareVectorInputPort("tip_acceleration", 3)
         # The tip's pose, looked up once per step (the port's value is the
         # list of all body poses, which costs a conversion on every Eval).
         self._tip_pose_cache = self.DeclareCacheEntry(
@@ -91,6 +106,37 @@ class TactileSensor(LeafSystem):
                 self.input_port_ticket(self._body_poses.get_index())
             },
         )
+        # Narrow prerequisites per mode. In the wrist mode the reading does
+        # not list ``tip_acceleration``: Drake's Accelerometer declares its
+        # output time-dependent (the default, all sources), and the
+        # plant steps in an unrestricted update before the controllers'
+        # discrete updates read the sensor, so time moves between the two
+        # reads of every step and the reading would be computed twice
+        # (measured: 7 % of the PR2 loop's wall time). The accelerometer's
+        # value is a function of the tip pose and the plant's sampled step
+        # (the accelerations port), which the tip-pose and weld-reaction
+        # entries track; :func:`add_tactile_sensor` wires it that way.
+        if self._wrist is not None:
+            self._weld_cache = self.DeclareCacheEntry(
+                description="weld_reaction",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(None),
+                    calc=self._calc_weld_reaction,
+                ),
+                prerequisites_of_calc={
+                    self._tip_pose_cache.ticket(),
+                    self.input_port_ticket(self._reaction_forces.get_index()),
+                },
+            )
+            reading_prerequisites = {
+                self._tip_pose_cache.ticket(),
+                self._weld_cache.ticket(),
+            }
+        else:
+            reading_prerequisites = {
+                self._tip_pose_cache.ticket(),
+                self.input_port_ticket(self._contact_results.get_index()),
+            }
         self._reading = self.DeclareCacheEntry(
             description="reading",
             value_producer=ValueProducer(
@@ -99,11 +145,7 @@ class TactileSensor(LeafSystem):
                 ),
                 calc=self._calc_reading,
             ),
-            prerequisites_of_calc={
-                self._tip_pose_cache.ticket(),
-                self.input_port_ticket(self._contact_results.get_index()),
-                self.input_port_ticket(self._reaction_forces.get_index()),
-            },
+            prerequisites_of_calc=reading_prerequisites,
         )
         reading = {self._reading.ticket()}
         self.DeclareVectorOutputPort(
@@ -183,18 +225,31 @@ class TactileSensor(LeafSystem):
         return total, point
 
     def _read_wrist(self, context, pose):
-        """Force on the tip and torque about its centre, from the weld's reaction."""
+        """Force on the tip and torque about its centre, from the weld's reaction.
+
+        Newton for the tip body B (centre of mass at its origin):
+        m a = f_weld + f_contact + m g, so f_contact = m (a - g) - f_weld,
+        with a - g the accelerometer's reading.
+        """
+        weld = self._weld_cache.Eval(context)
+        if weld is None:
+            # Sampled ports read zero before the plant's first step.
+            return np.zeros(3), np.zeros(3)
+        force_W, torque_W = weld
+        proper = pose.rotation().matrix() @ self._tip_acceleration.Eval(context)
+        return self._tip_mass * proper - force_W, -torque_W
+
+    def _calc_weld_reaction(self, context, value):
+        """The weld's force and torque on the tip in world, or None before
+        the plant's first step."""
         ordinal, R_BJc = self._wrist
         coeffs = self._reaction_forces.Eval(context)[ordinal].get_coeffs()
         if not coeffs.any():
-            # Sampled ports read zero before the plant's first step.
-            return np.zeros(3), np.zeros(3)
-        R = pose.rotation().matrix() @ R_BJc
-        # The weld's force on the tip balances contact and the tip's weight
-        # (coeffs: the SpatialForce's [torque; force]).
-        force = -(R @ coeffs[3:]) - self._tip_weight
-        torque = -(R @ coeffs[:3])
-        return force, torque
+            value.set_value(None)
+            return
+        R = self._tip_pose(context).rotation().matrix() @ R_BJc
+        # coeffs: the weld's SpatialForce on the tip, [torque; force].
+        value.set_value((R @ coeffs[3:], R @ coeffs[:3]))
 
     def _calc_in_contact(self, context, output):
         magnitude = self._reading.Eval(context)[0]
@@ -214,3 +269,54 @@ class TactileSensor(LeafSystem):
 
     def _calc_tip_position(self, context, output):
         output.SetFromVector(self._tip_pose(context).translation())
+
+
+def add_tactile_sensor(
+    builder, plant, *, tip_body, tip_radius: float, config: SensorConfig, name: str
+) -> TactileSensor:
+    """Adds a :class:`TactileSensor` named ``name`` and the accelerometer it
+    reads (``{name}_accelerometer``, at the tip's centre), wired to ``plant``."""
+    sensor = builder.AddNamedSystem(
+        name,
+        TactileSensor(
+            plant=plant, tip_body=tip_body, tip_radius=tip_radius, config=config
+        ),
+    )
+    accelerometer = builder.AddNamedSystem(
+        f"{name}_accelerometer",
+        Accelerometer(
+            body=tip_body,
+            X_BS=RigidTransform(),
+            gravity_vector=plant.gravity_field().gravity_vector(),
+        ),
+    )
+    connect = builder.Connect
+    for port, sink in [
+        (plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses")),
+        (
+            plant.get_contact_results_output_port(),
+            sensor.GetInputPort("contact_results"),
+        ),
+        (
+            plant.get_reaction_forces_output_port(),
+            sensor.GetInputPort("reaction_forces"),
+        ),
+        (
+            plant.get_body_poses_output_port(),
+            accelerometer.GetInputPort("body_poses"),
+        ),
+        (
+            plant.get_body_spatial_velocities_output_port(),
+            accelerometer.GetInputPort("body_spatial_velocities"),
+        ),
+        (
+            plant.get_body_spatial_accelerations_output_port(),
+            accelerometer.GetInputPort("body_spatial_accelerations"),
+        ),
+        (
+            accelerometer.GetOutputPort("measurement"),
+            sensor.GetInputPort("tip_acceleration"),
+        ),
+    ]:
+        connect(port, sink)
+    return sensor
