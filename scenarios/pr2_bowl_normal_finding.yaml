@@ -47,14 +47,13 @@ controller:
   max_step: 0.02
   compliance: 0.8
   limit_force_proportional_gain: 40.0
-  # Low-pass the force the limit-force law reads (5 ms). Without it, after
-  # goal 1 the arm fell into a 500 Hz limit cycle off the bowl: the wrist
-  # reading flipped between +-6.5 N every step (the plant reported no
-  # contact), the doubled k_p fed it back, and the estimator took the
-  # reading for contact; goal 2 was never found. With it (one run): both
-  # goals found, max force 5.9 N. (On pr2_bowl_greedy, which shows no such
-  # cycle, the filter's lag raised the max force from 4.6 to 10.7 N.)
-  limit_force_filter_time: 0.005
+  # No low-pass on the force the limit-force law reads. It had one (5 ms)
+  # while the wrist reading still carried the ball's m a: after goal 1 the
+  # arm fell into a 500 Hz limit cycle off the bowl (reading +-6.5 N, no
+  # contact in the plant). With the reading compensated for the ball's
+  # inertia (measured, one run each): without the filter both goals found,
+  # goal 2 after 1.25 m and 99 s, largest force 4.1 N, real-time factor
+  # 1.04; with it goal 2 after 1.54 m and 142 s, 8.3 N, 0.95.
 gp:
   # As in pr2_bowl_greedy: the reachable region above z_limit - 2 cm.
   workspace_lower: [0.35, -0.39, 0.54]
