@@ -106,37 +106,24 @@ class TactileSensor(LeafSystem):
                 self.input_port_ticket(self._body_poses.get_index())
             },
         )
-        # Narrow prerequisites per mode. In the wrist mode the reading does
-        # not list ``tip_acceleration``: Drake's Accelerometer declares its
-        # output time-dependent (the default, all sources), and the
-        # plant steps in an unrestricted update before the controllers'
-        # discrete updates read the sensor, so time moves between the two
-        # reads of every step and the reading would be computed twice
-        # (measured: 7 % of the PR2 loop's wall time). The accelerometer's
-        # value is a function of the tip pose and the plant's sampled step
-        # (the accelerations port), which the tip-pose and weld-reaction
-        # entries track; :func:`add_tactile_sensor` wires it that way.
+        # Narrow prerequisites per mode. The wrist mode's reading does not
+        # list ``tip_acceleration``: Drake's Accelerometer declares its
+        # output time-dependent (the default, all sources), and the plant
+        # steps in an unrestricted update before the controllers' discrete
+        # updates read the sensor, so time moves between the two reads of
+        # every step and the reading would be computed twice (measured: 7 %
+        # of the PR2 loop's wall time). The accelerometer's value is a
+        # function of the tip pose and of the plant's sampled step (its
+        # accelerations port), as the reaction forces are, and both of those
+        # are listed; :func:`add_tactile_sensor` wires it that way.
         if self._wrist is not None:
-            self._weld_cache = self.DeclareCacheEntry(
-                description="weld_reaction",
-                value_producer=ValueProducer(
-                    allocate=lambda: AbstractValue.Make(None),
-                    calc=self._calc_weld_reaction,
-                ),
-                prerequisites_of_calc={
-                    self._tip_pose_cache.ticket(),
-                    self.input_port_ticket(self._reaction_forces.get_index()),
-                },
-            )
-            reading_prerequisites = {
-                self._tip_pose_cache.ticket(),
-                self._weld_cache.ticket(),
-            }
+            source = self._reaction_forces
         else:
-            reading_prerequisites = {
-                self._tip_pose_cache.ticket(),
-                self.input_port_ticket(self._contact_results.get_index()),
-            }
+            source = self._contact_results
+        reading_prerequisites = {
+            self._tip_pose_cache.ticket(),
+            self.input_port_ticket(source.get_index()),
+        }
         self._reading = self.DeclareCacheEntry(
             description="reading",
             value_producer=ValueProducer(
@@ -231,25 +218,18 @@ class TactileSensor(LeafSystem):
         m a = f_weld + f_contact + m g, so f_contact = m (a - g) - f_weld,
         with a - g the accelerometer's reading.
         """
-        weld = self._weld_cache.Eval(context)
-        if weld is None:
-            # Sampled ports read zero before the plant's first step.
-            return np.zeros(3), np.zeros(3)
-        force_W, torque_W = weld
-        proper = pose.rotation().matrix() @ self._tip_acceleration.Eval(context)
-        return self._tip_mass * proper - force_W, -torque_W
-
-    def _calc_weld_reaction(self, context, value):
-        """The weld's force and torque on the tip in world, or None before
-        the plant's first step."""
         ordinal, R_BJc = self._wrist
         coeffs = self._reaction_forces.Eval(context)[ordinal].get_coeffs()
         if not coeffs.any():
-            value.set_value(None)
-            return
-        R = self._tip_pose(context).rotation().matrix() @ R_BJc
+            # Sampled ports read zero before the plant's first step.
+            return np.zeros(3), np.zeros(3)
+        R_WB = pose.rotation().matrix()
+        R = R_WB @ R_BJc
         # coeffs: the weld's SpatialForce on the tip, [torque; force].
-        value.set_value((R @ coeffs[3:], R @ coeffs[:3]))
+        proper = R_WB @ self._tip_acceleration.Eval(context)
+        force = self._tip_mass * proper - R @ coeffs[3:]
+        torque = -(R @ coeffs[:3])
+        return force, torque
 
     def _calc_in_contact(self, context, output):
         magnitude = self._reading.Eval(context)[0]
