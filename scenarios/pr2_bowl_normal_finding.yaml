@@ -53,7 +53,7 @@ controller:
   # contact in the plant). With the reading compensated for the ball's
   # inertia (measured, one run each): without the filter both goals found,
   # goal 2 after 1.25 m and 99 s, largest force 4.1 N, real-time factor
-  # 1.04; with it goal 2 after 1.54 m and 142 s, 8.3 N, 0.95.
+  # 1.01-1.04; with it goal 2 after 1.54 m and 142 s, 8.3 N, 0.95.
 gp:
   # As in pr2_bowl_greedy: the reachable region above z_limit - 2 cm.
   workspace_lower: [0.35, -0.39, 0.54]
