@@ -93,10 +93,11 @@ def test_pr2_reaches_the_bowl(pr2_run):
 def test_wrist_reading_is_the_contact_force_on_the_ball(pr2_run):
     # The wrist force/torque reading, compensated for the ball's weight and
     # inertia, is the contact force the plant applies to the ball (Newton
-    # for the ball), at every sample, in contact and off it. Measured:
-    # within 1.5 mN at every 1 ms step from 0.5 to 6 s; without the
-    # inertia term the two differ by the ball's m a (up to 10 N during a
-    # 500 Hz vibration, docs/decisions.md).
+    # for the ball), at every sample, in contact and off it. Measured: the
+    # vectors differ by at most 12 mN at these 50 Hz samples (the
+    # magnitudes by at most 1.5 mN at every 1 ms step from 0.5 to 6 s);
+    # without the inertia term, by 0.82 N here, and by the ball's whole
+    # m a (10 N) in a 500 Hz vibration (docs/decisions.md).
     assert pr2_run["wrist_error"].max() < 0.05
 
 
