@@ -108,14 +108,15 @@ class TactileSensor(LeafSystem):
         )
         # Narrow prerequisites per mode. The wrist mode's reading does not
         # list ``tip_acceleration``: Drake's Accelerometer declares its
-        # output time-dependent (the default, all sources), and the plant
-        # steps in an unrestricted update before the controllers' discrete
-        # updates read the sensor, so time moves between the two reads of
-        # every step and the reading would be computed twice (measured: 7 %
-        # of the PR2 loop's wall time). The accelerometer's value is a
-        # function of the tip pose and of the plant's sampled step (its
-        # accelerations port), as the reaction forces are, and both of those
-        # are listed; :func:`add_tactile_sensor` wires it that way.
+        # output with the default prerequisites (all sources), and in this
+        # diagram its value was marked stale between the two reads of every
+        # step (the actuation, then the controllers' discrete updates)
+        # although its inputs and the time had not changed (cache probes);
+        # listing it computed the reading twice per step, 7 % of the PR2
+        # loop's wall time. The accelerometer's value is a function of the
+        # tip pose and of the plant's sampled step (its accelerations port),
+        # as the reaction forces are, and both of those are listed;
+        # :func:`add_tactile_sensor` wires it that way.
         if self._wrist is not None:
             source = self._reaction_forces
         else:
