@@ -25,7 +25,9 @@ def record(tmp_path_factory):
 
 
 def test_uncertainty_falls_steadily(record):
-    U = np.array([s["uncertainty"] for s in record["samples"] if s["uncertainty"]])
+    U = np.array(
+        [s["uncertainty"] for s in record["samples"] if s["uncertainty"] is not None]
+    )
     # Measured: U from 2.07 at the first surface to 0.157 at 1.14 m, each
     # extraction at least 0.014 below the one before.
     assert len(U) >= 10
