@@ -20,9 +20,11 @@ Every shape implements :class:`GroundTruthObject`:
 * ``write_mesh(path) -> pathlib.Path`` writes that mesh as ``.obj``.
 * ``name``, ``describe()`` (a JSON-ready dict), ``volume``, ``area``.
 
-All shapes are axis aligned (no rotation); ``position`` places the object
-frame origin in the world.  What the origin is depends on the shape and is
-documented per class.  :func:`make_object` builds a shape by name.
+``position`` places the object frame origin in the world and ``yaw``
+(``make_object(..., yaw=...)``) turns the object about the vertical axis
+through it; with yaw 0 every shape is axis aligned.  What the origin is
+depends on the shape and is documented per class.  :func:`make_object`
+builds a shape by name.
 
 Exactness: box, sphere, cylinder and the salad bowl have closed-form
 distances (the two solids of revolution via exact distances to line segments
@@ -123,15 +125,43 @@ def _tolerance(resolution) -> float:
 # base class
 # --------------------------------------------------------------------------
 class GroundTruthObject(abc.ABC):
-    """An exactly known, rigid, axis-aligned solid in world coordinates."""
+    """An exactly known, rigid solid in world coordinates.
+
+    The object frame is the world frame turned by ``yaw`` about z and
+    translated by ``position``: world = R_z(yaw) local + position. Distances
+    are invariant under that rigid motion, so every exact local query stays
+    exact in the world.
+    """
 
     name: str = "object"
 
     def __init__(self, position=(0.0, 0.0, 0.0)):
         self._position = _vec3(position, "position")
+        self._yaw = 0.0
+        # Rows are world vectors: local = (P - p) @ R, world = local @ R.T + p.
+        self._rotation = np.eye(3)
         self._mesh_cache: dict[float | None, tuple[np.ndarray, np.ndarray]] = {}
 
-    # ---- to implement (object frame = world frame translated by position)
+    def _set_yaw(self, yaw: float) -> None:
+        """Turns the object by ``yaw`` [rad] about the vertical axis through
+        ``position`` (used by :func:`make_object`)."""
+        yaw = float(yaw)
+        if not math.isfinite(yaw):
+            raise ValueError(f"yaw must be a finite angle [rad], got {yaw}")
+        c, s = math.cos(yaw), math.sin(yaw)
+        self._yaw = yaw
+        self._rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        self._mesh_cache.clear()
+
+    def _to_local(self, P) -> np.ndarray:
+        Q = _points(P) - self._position
+        return Q if self._yaw == 0.0 else Q @ self._rotation
+
+    def _to_world(self, Q: np.ndarray) -> np.ndarray:
+        W = Q if self._yaw == 0.0 else Q @ self._rotation.T
+        return W + self._position
+
+    # ---- to implement (object frame: see the class docstring)
     @abc.abstractmethod
     def _closest_local(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(closest points (m,3), signed distances (m,)) in the object frame."""
@@ -163,6 +193,11 @@ class GroundTruthObject(abc.ABC):
         return self._position.copy()
 
     @property
+    def yaw(self) -> float:
+        """Rotation of the object frame about the world z axis [rad]."""
+        return self._yaw
+
+    @property
     def support_height(self) -> float | None:
         """z of the support plane the object stands on; ``None`` when the
         object is held in free space."""
@@ -170,22 +205,26 @@ class GroundTruthObject(abc.ABC):
 
     @property
     def bounds(self) -> np.ndarray:
-        """``(2, 3)`` world axis-aligned bounds (lower, upper)."""
-        return self._bounds_local() + self._position
+        """``(2, 3)`` world axis-aligned bounds (lower, upper); for a turned
+        object, the bounds of its finest triangle mesh."""
+        if self._yaw == 0.0:
+            return self._bounds_local() + self._position
+        V, _ = self.triangle_mesh(DEFAULT_CHORD_TOLERANCE / 10)
+        return np.array([V.min(axis=0), V.max(axis=0)])
 
     def signed_distance(self, P) -> np.ndarray:
         """Exact Euclidean signed distance ``(m,)``, negative inside."""
-        return self._sd_local(_points(P) - self._position)
+        return self._sd_local(self._to_local(P))
 
     def closest_point(self, P) -> np.ndarray:
         """Exact closest surface point ``(m, 3)``."""
-        cp, _ = self._closest_local(_points(P) - self._position)
-        return cp + self._position
+        cp, _ = self._closest_local(self._to_local(P))
+        return self._to_world(cp)
 
     def closest_point_and_distance(self, P) -> tuple[np.ndarray, np.ndarray]:
         """``(closest point (m,3), signed distance (m,))`` in one pass."""
-        cp, sd = self._closest_local(_points(P) - self._position)
-        return cp + self._position, sd
+        cp, sd = self._closest_local(self._to_local(P))
+        return self._to_world(cp), sd
 
     def sample_surface(
         self, n: int, rng=None, include_support: bool = False
@@ -199,12 +238,12 @@ class GroundTruthObject(abc.ABC):
         n = _count(n)
         if n == 0:
             return np.zeros((0, 3))
-        return self._sample_local(n, _rng(rng), bool(include_support)) + self._position
+        return self._to_world(self._sample_local(n, _rng(rng), bool(include_support)))
 
     def is_support(self, P, tol: float = 1e-3) -> np.ndarray:
         """``(m,)`` bool: points within ``tol`` of the support-plane contact
         face (all ``False`` in free space)."""
-        Q = _points(P) - self._position
+        Q = self._to_local(P)
         if self.support_height is None:
             return np.zeros(len(Q), dtype=bool)
         return self._support_local(Q, float(tol))
@@ -219,7 +258,7 @@ class GroundTruthObject(abc.ABC):
             V, F = self._mesh_local(_tolerance(resolution))
             self._mesh_cache[key] = (V, F)
         V, F = self._mesh_cache[key]
-        return V + self._position, F.copy()
+        return self._to_world(V), F.copy()
 
     def write_mesh(self, path, resolution: float | None = None) -> pathlib.Path:
         """Write ``triangle_mesh(resolution)`` (world coordinates) as a
@@ -249,6 +288,7 @@ class GroundTruthObject(abc.ABC):
         d = {"shape": self.name}
         d.update(self._params())
         d["position"] = [float(x) for x in self._position]
+        d["yaw"] = self._yaw
         sh = self.support_height
         d["support_height"] = None if sh is None else float(sh)
         return d
@@ -1293,18 +1333,24 @@ def make_object(shape: str, **params) -> GroundTruthObject:
 
     ``shape`` is one of ``box, sphere, cylinder, ellipsoid, salad_bowl,
     mesh`` (case-insensitive, ``-`` accepted for ``_``); ``params`` are the
-    constructor's keyword arguments.  Unknown shapes or parameters raise
-    ``ValueError`` listing the valid ones.
+    constructor's keyword arguments, plus ``yaw`` [rad], a turn about the
+    vertical axis through ``position`` (see :class:`GroundTruthObject`).
+    Unknown shapes or parameters raise ``ValueError`` listing the valid ones.
     """
     key = str(shape).strip().lower().replace("-", "_")
     if key not in SHAPES:
         raise ValueError(f"unknown shape {shape!r}; valid shapes: {', '.join(SHAPES)}")
     cls = SHAPES[key]
     valid = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    valid.append("yaw")
     unknown = sorted(set(params) - set(valid))
     if unknown:
         raise ValueError(
             f"unknown parameter(s) {', '.join(unknown)} for shape {key!r}; "
             f"valid: {', '.join(valid)}"
         )
-    return cls(**params)
+    yaw = params.pop("yaw", 0.0)
+    obj = cls(**params)
+    if yaw:
+        obj._set_yaw(yaw)
+    return obj

@@ -26,6 +26,8 @@ class ObjectConfig:
     shape: str = "box"
     # Object frame origin in world [m] (the shape's docstring says which point).
     position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Turn of the object about the vertical axis through `position` [rad].
+    yaw: float | None = None
     # Box edge lengths [m].
     size: list[float] | None = None
     # Sphere / cylinder radius [m].
