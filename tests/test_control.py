@@ -104,7 +104,9 @@ def test_tangent_basis_is_deterministic_and_continuous_away_from_singularity():
         if n @ BASIS_SINGULAR_DIRECTION > 0.99:
             continue
         V = tangent_basis(n)
-        np.testing.assert_array_equal(V, tangent_basis(n.copy()))
+        # A function of the direction alone: the normal's length is ignored.
+        np.testing.assert_allclose(tangent_basis(3.7 * n), V, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(tangent_basis(0.01 * n), V, rtol=0, atol=1e-14)
         dn = 1e-6 * rng.normal(size=3)
         assert np.abs(tangent_basis(n + dn) - V).max() < 1e-4
     # Including the axis directions (box faces), the continuous region.

@@ -64,7 +64,33 @@ def test_tangent_basis_is_orthonormal_and_deterministic():
         B = np.vstack([t1, t2, nn])
         np.testing.assert_allclose(B @ B.T, np.eye(3), atol=1e-12)
         assert np.linalg.det(B) == pytest.approx(1.0)
-        np.testing.assert_array_equal(t1, tangent_basis(n)[0])
+        # A function of the direction only: the normal's length does not matter.
+        s1, s2 = tangent_basis(2.5 * np.asarray(n, float))
+        np.testing.assert_allclose(s1, t1, atol=1e-15)
+        np.testing.assert_allclose(s2, t2, atol=1e-15)
+
+
+_S10, _S94 = np.sqrt(10.0), np.sqrt(9.4)
+
+
+@pytest.mark.parametrize(
+    "n, t1, t2",
+    [
+        # t1 = e x n / |e x n| with e the axis least aligned with n (the first
+        # on ties), t2 = n x t1: worked out by hand from the docstring.
+        ([0, 0, 1], [0, -1, 0], [1, 0, 0]),  # e = x
+        ([0, 0, -2], [0, 1, 0], [1, 0, 0]),  # e = x, any length
+        ([1, 0, 0], [0, 0, -1], [0, 1, 0]),  # e = y (first of the tie y, z)
+        ([0, 1, 0], [0, 0, 1], [1, 0, 0]),  # e = x
+        # e = y: e x n = (0.9, 0, -0.3); n x (3, 0, -1) = (0.2, 3, 0.6).
+        ([0.3, -0.2, 0.9], [3 / _S10, 0, -1 / _S10], [0.2 / _S94, 3 / _S94, 0.6 / _S94]),
+        ([0, 0, 0], [0, -1, 0], [1, 0, 0]),  # zero normal: as +z
+    ],
+)
+def test_tangent_basis_is_the_documented_choice(n, t1, t2):
+    got1, got2 = tangent_basis(n)
+    np.testing.assert_allclose(got1, t1, atol=1e-12)
+    np.testing.assert_allclose(got2, t2, atol=1e-12)
 
 
 def test_greedy_vanishing_gradient_keeps_previous_projected():
@@ -360,6 +386,25 @@ def _zigzag():
     )
 
 
+# The zigzag's legs are 3, 4, 5 and 7 cm long (vertices at arc length 0, 0.03,
+# 0.07, 0.12, 0.19): the cut paths below are worked out by hand.
+_ZIGZAG_CUTS = {
+    0.0: [[0, 0, 0]],
+    0.01: [[0, 0, 0], [0.01, 0, 0]],
+    0.03: [[0, 0, 0], [0.03, 0, 0]],
+    0.05: [[0, 0, 0], [0.03, 0, 0], [0.03, 0.02, 0]],
+    0.07: [[0, 0, 0], [0.03, 0, 0], [0.03, 0.04, 0]],
+    0.1299: [
+        [0, 0, 0],
+        [0.03, 0, 0],
+        [0.03, 0.04, 0],
+        [0.03, 0.04, 0.05],
+        [0.0399, 0.04, 0.05],
+    ],
+    0.19: _zigzag().tolist(),
+}
+
+
 @pytest.mark.parametrize("length", [0.0, 0.01, 0.03, 0.05, 0.07, 0.1299, 0.19])
 def test_receding_horizon_length(length):
     path = _zigzag()
@@ -369,7 +414,11 @@ def test_receding_horizon_length(length):
     # Every kept point but the last is a vertex of the original path.
     for p in cut[:-1]:
         assert np.min(np.linalg.norm(path - p, axis=1)) == 0.0
-    np.testing.assert_allclose(cut[-1], point_at_arc_length(path, length), atol=1e-15)
+    np.testing.assert_allclose(cut, _ZIGZAG_CUTS[length], rtol=0, atol=1e-15)
+    # The path point at that arc length, by hand, is where the cut ends.
+    np.testing.assert_allclose(
+        point_at_arc_length(path, length), _ZIGZAG_CUTS[length][-1], atol=1e-15
+    )
 
 
 def test_receding_horizon_whole_path_when_shorter():
