@@ -123,10 +123,45 @@ def test_uncertainty_measure_is_area_weighted_piecewise_linear_mean():
     assert uncertainty_measure(constant) == pytest.approx(0.7)
 
 
+def _area_uniform_samples(mesh, n, rng):
+    """(n, 3) points spread uniformly by area over the mesh's triangles."""
+    V, F = mesh.vertices, mesh.faces
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    face = rng.choice(len(F), size=n, p=area / area.sum())
+    r1, r2 = np.sqrt(rng.uniform(size=n)), rng.uniform(size=n)
+    return (
+        (1 - r1)[:, None] * a[face]
+        + (r1 * (1 - r2))[:, None] * b[face]
+        + (r1 * r2)[:, None] * c[face]
+    )
+
+
 def test_uncertainty_measure_on_extracted_sphere(sphere_gp):
     mesh = extract_surface(sphere_gp, BOUNDS, 32)
     u = uncertainty_measure(mesh)
     assert mesh.variance.min() <= u <= mesh.variance.max()
+
+
+def test_uncertainty_measure_is_the_surface_mean_of_the_gp_variance():
+    """U (8) is the integral of V_F over S over |S|: on a sphere seen only from
+    above, a Monte Carlo mean of the GP's own variance over the extracted
+    surface (area-uniform samples) gives the same number."""
+    rng = np.random.default_rng(3)
+    top = sphere_points(rng, 400, 0.15)
+    gp = learned(top[top[:, 2] > 0.03], rng)
+    mesh = extract_surface(gp, BOUNDS, 40)
+    u = uncertainty_measure(mesh)
+    var = gp.variance(_area_uniform_samples(mesh, 400_000, rng))
+    # The variance differs a lot over the surface (the unseen bottom), so a
+    # mean that weighs the vertices wrongly would land elsewhere.
+    assert var.max() > 3.0 * var.min()
+    standard_error = var.std() / np.sqrt(len(var))
+    tolerance = 4.0 * standard_error + 1e-3 * u
+    assert u == pytest.approx(var.mean(), abs=tolerance)
+    # The tolerance is tight enough to tell U from the plain mean over the
+    # vertices (marching cubes spreads them unevenly; 2 % off here).
+    assert abs(mesh.variance.mean() - u) > tolerance
 
 
 def test_surface_mesh_helpers():
