@@ -5,8 +5,8 @@
 * estimate -> truth: the estimated mesh's vertices plus area-uniform samples
   on its triangles, each scored by the exact ``|obj.signed_distance|``;
 * truth -> estimate: area-uniform samples of the true surface, each scored by
-  the exact closest point on the estimated triangle mesh
-  (:class:`drake_tactile.geometry.TriangleMesh`).
+  the exact distance to the estimated triangle mesh (libigl's
+  ``point_mesh_squared_distance``, an AABB tree over the triangles).
 
 ``hausdorff`` is the larger of the two directed maxima (the paper's
 Hausdorff metric, Fig. 3f); ``p95`` and ``mean`` pool the point distances of
@@ -34,9 +34,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import igl
 import numpy as np
 
-from .geometry import TriangleMesh, face_areas, sample_triangles
+from .geometry import face_areas, sample_triangles
 
 __all__ = [
     "DEFAULT_SAMPLES_PER_M2",
@@ -146,12 +147,11 @@ def surface_error(
     T = obj.sample_surface(n_true, rng, include_support=not ignore_support)
     if z_min is not None:
         T = T[T[:, 2] >= z_min]
-    if len(T) and areas.sum() > 0:
-        _, d_te, _ = TriangleMesh(V, F).closest_point(T)
-    elif len(T):  # all triangles degenerate: distance to the vertices
-        from scipy.spatial import cKDTree
-
-        d_te, _ = cKDTree(V[used]).query(T)
+    if len(T):
+        # all triangles degenerate: distance to the vertices, as points
+        target = F if areas.sum() > 0 else used.reshape(-1, 1)
+        sq, _, _ = igl.point_mesh_squared_distance(np.ascontiguousarray(T), V, target)
+        d_te = np.sqrt(sq)
     else:
         d_te = np.zeros(0)
 

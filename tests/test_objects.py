@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import igl
 import numpy as np
 import pytest
 
@@ -379,7 +380,7 @@ def test_free_space_objects_have_no_support(shapes):
 # triangle meshes
 # ---------------------------------------------------------------------------
 def _assert_watertight(V, F):
-    d = G._directed_edges(F)
+    d = igl.oriented_facets(F)
     und, cnt = np.unique(np.sort(d, axis=1), axis=0, return_counts=True)
     assert np.all(cnt == 2), "every edge shared by exactly two faces"
     assert len(np.unique(d, axis=0)) == len(d), "consistent orientation"
@@ -429,10 +430,25 @@ def test_write_mesh_round_trip(tmp_path, shapes):
         shapes["box"].write_mesh(tmp_path / "x.stl")
 
 
+def _write_ascii_stl(path, V, F):
+    """ASCII STL with every digit (libigl's ASCII writer keeps 7)."""
+    lines = ["solid test"]
+    for t in V[F].tolist():
+        lines += ["facet normal 0 0 0", "outer loop"]
+        lines += [f"vertex {x!r} {y!r} {z!r}" for x, y, z in t]
+        lines += ["endloop", "endfacet"]
+    path.write_text("\n".join([*lines, "endsolid test"]) + "\n")
+    return path
+
+
 def test_stl_round_trip_binary_and_ascii(tmp_path):
     V0, F0 = Cylinder().triangle_mesh(resolution=2e-3)
     for binary in (True, False):
-        p = G.write_stl(tmp_path / f"c{int(binary)}.stl", V0, F0, binary=binary)
+        p = tmp_path / f"c{int(binary)}.stl"
+        if binary:
+            igl.writeSTL(str(p), V0, F0, True)
+        else:
+            _write_ascii_stl(p, V0, F0)
         V, F = G.load_mesh(p, require_watertight=True)
         assert len(V) == len(V0) and len(F) == len(F0)
         atol = 1e-7 if binary else 0
@@ -553,13 +569,24 @@ def test_describe_is_json(shapes):
 # ---------------------------------------------------------------------------
 # geometry helpers
 # ---------------------------------------------------------------------------
+_ONE_TRIANGLE = np.array([[0, 1, 2]])
+
+
+def _closest_on_triangle(P, a, b, c):
+    """Closest points (m, 3) on the one triangle abc: libigl's point-triangle
+    distance without a tree search over many triangles."""
+    return igl.point_mesh_squared_distance(P, np.array([a, b, c]), _ONE_TRIANGLE)[2]
+
+
 def test_point_triangle_closest_matches_brute_force():
     rng = np.random.default_rng(11)
     m = 300
     A, B, C = (rng.normal(size=(m, 3)) for _ in range(3))
     C[:20] = A[:20] + 0.5 * (B[:20] - A[:20])  # degenerate (collinear)
     P = rng.normal(size=(m, 3)) * 1.5
-    cp, _ = G.closest_point_on_triangles(P, A, B, C)
+    cp = np.concatenate(
+        [_closest_on_triangle(P[i : i + 1], A[i], B[i], C[i]) for i in range(m)]
+    )
     k = 120
     u, v = np.meshgrid(np.linspace(0, 1, k), np.linspace(0, 1, k))
     keep = u + v <= 1
@@ -586,9 +613,7 @@ def test_accelerated_closest_point_matches_brute_force():
     A, B, C = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     best = np.full(len(P), np.inf)
     for i in range(len(F)):
-        q, _ = G.closest_point_on_triangles(
-            P, *(np.broadcast_to(X[i], P.shape) for X in (A, B, C))
-        )
+        q = _closest_on_triangle(P, A[i], B[i], C[i])
         best = np.minimum(best, np.linalg.norm(P - q, axis=1))
     np.testing.assert_allclose(dist, best, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(P - cp, axis=1), dist, atol=1e-12)
@@ -596,16 +621,16 @@ def test_accelerated_closest_point_matches_brute_force():
 
 def test_accelerated_closest_point_many_equidistant_triangles():
     """Near the centre of a fine sphere mesh every triangle is a candidate
-    (exercises the ball-query fallback)."""
+    (the tree search must not skip the closest one)."""
     V, F = Sphere(0.15).triangle_mesh(1e-4)
     mesh = G.TriangleMesh(V, F)
     rng = np.random.default_rng(15)
     P = np.concatenate([rng.normal(scale=1e-3, size=(20, 3)), np.zeros((1, 3))])
     _, dist, _ = mesh.closest_point(P)
-    q = np.repeat(P, len(F), axis=0)
-    T = np.tile(V[F], (len(P), 1, 1))
-    c, _ = G.closest_point_on_triangles(q, T[:, 0], T[:, 1], T[:, 2])
-    best = np.linalg.norm(q - c, axis=1).reshape(len(P), len(F)).min(axis=1)
+    best = np.min(
+        [np.linalg.norm(P - _closest_on_triangle(P, *V[f]), axis=1) for f in F],
+        axis=0,
+    )
     np.testing.assert_allclose(dist, best, atol=1e-14)
 
 
@@ -615,7 +640,7 @@ def test_mesh_signed_distance_sign_agrees_with_winding_number():
     rng = np.random.default_rng(13)
     P = rng.uniform(mesh.bounds[0] - 0.02, mesh.bounds[1] + 0.02, size=(1500, 3))
     sd = mesh.signed_distance(P)
-    w = mesh.winding_number(P)
+    w = igl.winding_number(V, F, P)
     assert np.all(np.abs(w - np.round(w)) < 1e-6)
     np.testing.assert_array_equal(sd < 0, w > 0.5)
     with pytest.raises(ValueError, match="not watertight"):
@@ -629,3 +654,51 @@ def test_sample_triangles_uniform():
     assert abs(np.mean(f == 1) - 0.75) < 0.015
     assert np.all(P[f == 0, 2] == 0) and np.all(P[f == 1, 1] == 0)
     assert np.all(P[f == 0, 0] + P[f == 0, 1] <= 1 + 1e-12)
+
+
+def test_signed_distance_small_and_large_batches_agree_to_the_bit():
+    """Small batches test the pseudo-normal on the kept tree, large ones call
+    igl.signed_distance: the same numbers either way."""
+    V, F = SaladBowl().triangle_mesh(2e-3)
+    mesh = G.TriangleMesh(V, F, require_watertight=True)
+    rng = np.random.default_rng(16)
+    P = rng.uniform(mesh.bounds[0] - 0.02, mesh.bounds[1] + 0.02, size=(400, 3))
+    P[:10] = V[:10]  # on the surface: 0, not -0
+    n = G.TriangleMesh._SMALL_BATCH
+    assert len(P) > n
+    whole, cp = mesh.signed_distance(P, return_closest=True)
+    parts = [
+        mesh.signed_distance(P[i : i + n], return_closest=True)
+        for i in range(0, len(P), n)
+    ]
+    np.testing.assert_array_equal(np.concatenate([s for s, _ in parts]), whole)
+    np.testing.assert_array_equal(np.concatenate([c for _, c in parts]), cp)
+    assert not np.signbit(whole[:10]).any()
+
+
+@pytest.mark.parametrize(
+    "name,content,match",
+    [
+        ("empty.obj", "", "empty"),
+        ("empty.stl", "", "empty"),
+        ("garbage.stl", "not an stl file " * 8, "not a readable .stl"),
+        ("range.obj", "v 0 0 0\nv 1 0 0\nf 1 2 3\n", "out of range"),
+        ("nofaces.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no .*faces"),
+    ],
+)
+def test_bad_mesh_files_give_one_line_errors(tmp_path, name, content, match):
+    p = tmp_path / name
+    p.write_text(content)
+    with pytest.raises(ValueError, match=match) as info:
+        MeshObject(p)
+    assert "\n" not in str(info.value) and str(p) in str(info.value)
+
+
+def test_inconsistently_oriented_mesh_rejected(tmp_path):
+    V, F = Box().triangle_mesh()
+    F = F.copy()
+    F[3] = F[3, ::-1]
+    p = G.write_obj(tmp_path / "flip.obj", V, F)
+    with pytest.raises(ValueError, match="not watertight: inconsistent") as info:
+        MeshObject(p)
+    assert "\n" not in str(info.value)
