@@ -100,6 +100,12 @@ def test_run_json_has_the_documented_shape(first_run):
     for s in scored:
         assert s["uncertainty"] > 0 and 0 < s["hausdorff_m"] < 1
         assert 0 <= s["mean_distance_m"] <= s["p95_m"] <= s["hausdorff_m"] + 1e-9
+    # Measured (0.3 m, the first 0.15 m of it the approach): one extraction
+    # in the loop, at 4.0 s, after one face was touched: U 3.07, Hausdorff
+    # 25 cm (the GP's blob around that face against the whole box).
+    assert len(scored) == 1
+    assert 2.6 < scored[0]["uncertainty"] < 3.6
+    assert 0.20 < scored[0]["hausdorff_m"] < 0.30
 
     summary = record["summary"]
     assert SUMMARY_KEYS <= set(summary)
@@ -112,9 +118,21 @@ def test_run_json_has_the_documented_shape(first_run):
     assert summary["final_hausdorff_m"] == max(
         summary["final_estimate_to_truth_m"], summary["final_truth_to_estimate_m"]
     )
+    # Measured at the end: U 2.11 (below the in-loop 3.07: more points),
+    # Hausdorff 32.6 cm, all of it from the box's far side to the estimate;
+    # the estimate strays at most the box's half height (12.5 cm) from the
+    # box: it cuts through the box's inside, never farther out.
+    assert 1.6 < summary["final_uncertainty"] < scored[0]["uncertainty"]
+    assert 0.28 < summary["final_hausdorff_m"] < 0.37
+    assert summary["final_hausdorff_m"] == summary["final_truth_to_estimate_m"]
+    assert summary["final_estimate_to_truth_m"] == pytest.approx(0.125, abs=0.005)
     assert summary["force_limit_n"] == scenario["controller"]["force_limit"]
     assert 0 < summary["max_contact_force_n"] < 5 * summary["force_limit_n"]
+    # The limit-force law holds the push at the limit (measured 3.03 N).
+    limit = summary["force_limit_n"]
+    assert 0.95 * limit < summary["max_contact_force_n"] < 1.1 * limit
     assert 0 < summary["contact_fraction"] <= 1
+    assert summary["contact_fraction"] > 0.6  # measured 0.73
     assert summary["wall_time_s"] > 0 and summary["realtime_factor"] > 0
 
 
@@ -142,7 +160,20 @@ def test_same_seed_gives_identical_samples(first_run, tmp_path):
         assert again["summary"][key] == record["summary"][key]
 
 
-def test_set_overrides_reach_the_run(tmp_path):
+def _settled_forces(record) -> np.ndarray:
+    """Contact forces [N] of the 5 Hz samples in the first 0.5 s of contact.
+
+    The tip rests on the first face there (the first surface, and so the
+    first sideways step, comes later), pressed by the 5 N push that the
+    limit-force law caps.
+    """
+    t0 = record["summary"]["first_contact_time_s"]
+    rows = [s for s in record["samples"] if t0 <= s["time_s"] <= t0 + 0.5]
+    assert rows and all(s["in_contact"] for s in rows)
+    return np.array([s["contact_force_n"] for s in rows])
+
+
+def test_set_overrides_reach_the_run(tmp_path, first_run):
     """--set changes the scenario the run uses, and run.json records it."""
     record = _explore(
         tmp_path / "set",
@@ -156,6 +187,108 @@ def test_set_overrides_reach_the_run(tmp_path):
     assert record["summary"]["force_limit_n"] == 2.5
     # The rest of the file's settings are kept.
     assert record["scenario"]["controller"]["push_speed"] == 0.05
+    # ... and the override changed what the robot did: the contact force
+    # settles at the new limit, 2.5 N, where the scenario's own run settles
+    # at 3 N (measured 2.56, 2.54 N against 3.05, 3.04 N).
+    _, default = first_run
+    np.testing.assert_allclose(_settled_forces(record), 2.5, atol=0.1)
+    np.testing.assert_allclose(_settled_forces(default), 3.0, atol=0.1)
+    assert 2.45 < record["summary"]["max_contact_force_n"] < 2.65
+    assert 2.95 < default["summary"]["max_contact_force_n"] < 3.15
+
+
+# The scenario's box, centred at the origin: half extents [m].
+BOX_HALF = np.array([0.25, 0.25, 0.125])
+
+
+def _read_obj(path: Path):
+    V, F = [], []
+    for line in path.read_text().splitlines():
+        if line.startswith("v "):
+            V.append([float(x) for x in line.split()[1:4]])
+        elif line.startswith("f "):
+            F.append([int(x.split("/")[0]) - 1 for x in line.split()[1:4]])
+    return np.array(V), np.array(F)
+
+
+def _box_signed_distance(P: np.ndarray) -> np.ndarray:
+    q = np.abs(P) - BOX_HALF
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    return outside + np.minimum(q.max(axis=1), 0.0)
+
+
+def _box_surface_grid(h: float) -> np.ndarray:
+    """Cell centres of a grid of spacing ~h on each of the box's six faces."""
+    points = []
+    for axis in range(3):
+        a, b = [k for k in range(3) if k != axis]
+        na, nb = (np.ceil(2 * BOX_HALF[[a, b]] / h)).astype(int)
+        u = (np.arange(na) + 0.5) / na * 2 * BOX_HALF[a] - BOX_HALF[a]
+        v = (np.arange(nb) + 0.5) / nb * 2 * BOX_HALF[b] - BOX_HALF[b]
+        U, W = (g.ravel() for g in np.meshgrid(u, v, indexing="ij"))
+        for side in (-1.0, 1.0):
+            P = np.zeros((U.size, 3))
+            P[:, a], P[:, b], P[:, axis] = U, W, side * BOX_HALF[axis]
+            points.append(P)
+    return np.vstack(points)
+
+
+def _triangle_samples(V, F, density, rng):
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    n = int(area.sum() * density)
+    face = rng.choice(len(F), size=n, p=area / area.sum())
+    r1, r2 = np.sqrt(rng.uniform(size=n)), rng.uniform(size=n)
+    return (
+        (1 - r1)[:, None] * a[face]
+        + (r1 * (1 - r2))[:, None] * b[face]
+        + (r1 * r2)[:, None] * c[face]
+    )
+
+
+def test_final_scores_match_an_independent_recomputation(first_run):
+    """Score surface.obj against the box anew: the box's closed-form signed
+    distance at the estimate's vertices and dense samples of its triangles,
+    and, the other way, a regular grid on the box's faces against a dense
+    point cloud of the estimate (an upper bound of the distance to the mesh,
+    tight to the cloud's ~1 mm spacing)."""
+    from scipy.spatial import cKDTree
+
+    out, record = first_run
+    summary = record["summary"]
+    V, F = _read_obj(out / "surface.obj")
+    assert len(F) > 100
+    rng = np.random.default_rng(11)
+    density = 1e5  # samples per m^2, as run.py's final score
+    estimate = np.vstack([V, _triangle_samples(V, F, density, rng)])
+    d_et = np.abs(_box_signed_distance(estimate))
+    cloud = np.vstack([V, _triangle_samples(V, F, 1e6, rng)])
+    d_te, _ = cKDTree(cloud).query(_box_surface_grid(density**-0.5))
+    assert summary["final_estimate_to_truth_m"] == pytest.approx(d_et.max(), abs=3e-3)
+    assert summary["final_truth_to_estimate_m"] == pytest.approx(d_te.max(), abs=3e-3)
+    assert summary["final_hausdorff_m"] == pytest.approx(
+        max(d_et.max(), d_te.max()), abs=3e-3
+    )
+    pooled = np.concatenate([d_et, d_te])
+    assert summary["final_p95_m"] == pytest.approx(np.percentile(pooled, 95), rel=0.01)
+    assert summary["final_mean_distance_m"] == pytest.approx(pooled.mean(), rel=0.01)
+    # The final U (8): the area-weighted mean of the GP variance on the
+    # learned surface, here from the GP rebuilt out of data.npz by a dense
+    # solve (kernel (7), the scenario's l, sigma_n and prior mean).
+    gp = record["scenario"]["gp"]
+    data = np.load(out / "data.npz")
+    X = data["points"]
+    l2, s2 = gp["length_scale"] ** 2, gp["noise_std"] ** 2
+
+    def kernel(A, B):
+        d2 = ((A[:, None, :] - B[None, :, :]) ** 2).sum(-1)
+        return 1.0 / np.sqrt(d2 + l2)
+
+    G = kernel(X, X) + s2 * np.eye(len(X))
+    Q = _triangle_samples(V, F, 2e4, rng)
+    Kq = kernel(Q, X)
+    var = 1.0 / gp["length_scale"] - np.einsum("ij,ji->i", Kq, np.linalg.solve(G, Kq.T))
+    assert summary["final_uncertainty"] == pytest.approx(var.mean(), rel=0.02)
 
 
 @pytest.mark.parametrize(
