@@ -207,10 +207,11 @@ class TriangleMesh:
     the first query and kept.
     """
 
-    # Up to this many points, signed_distance tests each point's pseudo-normal
-    # on the kept tree (~0.2 ms a point); above, igl.signed_distance (which
-    # builds its own tree, ~15 ms at 20k triangles) is faster.
-    _SMALL_BATCH = 64
+    # Up to this many points, signed_distance finds the closest points on the
+    # kept tree and tests each one's pseudo-normal (~10 us a point); above,
+    # igl.signed_distance, which builds its own tree (~15 ms at 15k
+    # triangles) but then runs the test in C++, is faster.
+    _SMALL_BATCH = 1000
 
     def __init__(self, vertices, faces, *, require_watertight: bool = False):
         V, F = _as_mesh_arrays(vertices, faces)
@@ -303,20 +304,41 @@ class TriangleMesh:
                 en, _, emap = igl.per_edge_normals(
                     V, F, igl.PER_EDGE_NORMALS_WEIGHTING_TYPE_UNIFORM
                 )
-                self._normals = (fn, vn, en, emap.reshape(-1, 1))
+                self._normals = (fn, vn, en, emap)
             sign = np.array(
                 [
-                    igl.pseudonormal_test(
-                        V, F, *self._normals, P[i : i + 1], cp[i : i + 1], int(f)
-                    )[0]
+                    self._pseudonormal_sign(P[i : i + 1], cp[i : i + 1], f)
                     for i, f in enumerate(face)
                 ]
-            ).reshape(-1)
+            )
             sd = sign * dist
         sd = np.where(sd == 0.0, 0.0, sd)  # no -0.0 on the surface
         if return_closest:
             return sd, cp
         return sd
+
+    _ONE_FACE = np.array([[0, 1, 2]])
+    _ONE_FACE_EDGES = np.array([[0], [1], [2]])
+
+    def _pseudonormal_sign(self, q, c, f) -> float:
+        """igl.pseudonormal_test for the closest point c (1, 3) on face f,
+        given that face's own rows of the mesh and its normals (passing the
+        whole mesh copies it on every call); same arithmetic, same sign."""
+        fn, vn, en, emap = self._normals
+        f = int(f)
+        corners = self.faces[f]
+        edges = emap[[f, len(self.faces) + f, 2 * len(self.faces) + f]]
+        return igl.pseudonormal_test(
+            self.vertices[corners],
+            self._ONE_FACE,
+            fn[f : f + 1],
+            vn[corners],
+            en[edges],
+            self._ONE_FACE_EDGES,
+            q,
+            c,
+            0,
+        )[0]
 
 
 # --------------------------------------------------------------------------

@@ -662,7 +662,7 @@ def test_signed_distance_small_and_large_batches_agree_to_the_bit():
     V, F = SaladBowl().triangle_mesh(2e-3)
     mesh = G.TriangleMesh(V, F, require_watertight=True)
     rng = np.random.default_rng(16)
-    P = rng.uniform(mesh.bounds[0] - 0.02, mesh.bounds[1] + 0.02, size=(400, 3))
+    P = rng.uniform(mesh.bounds[0] - 0.02, mesh.bounds[1] + 0.02, size=(2500, 3))
     P[:10] = V[:10]  # on the surface: 0, not -0
     n = G.TriangleMesh._SMALL_BATCH
     assert len(P) > n
