@@ -291,6 +291,149 @@ def test_final_scores_match_an_independent_recomputation(first_run):
     assert summary["final_uncertainty"] == pytest.approx(var.mean(), rel=0.02)
 
 
+# box_greedy's start and approach (scenarios/box_greedy.yaml), the tip
+# sphere's radius and the approach speed (controller.push_speed) [m, m/s].
+START = np.array([0.05, -0.42, 0.03])
+TIP_RADIUS = 0.02
+PUSH_SPEED = 0.05
+
+
+def _first_contact_time_by_hand(tip_centre_y: float) -> float:
+    """When the tip, moving from START along +y at the push speed, gets its
+    centre to ``tip_centre_y``."""
+    return (tip_centre_y - START[1]) / PUSH_SPEED
+
+
+@pytest.fixture(scope="module")
+def greedy_to_threshold(tmp_path_factory):
+    """box_greedy up to 1 m, stopped by U < 1.2 (measured: U 3.07 at 4 s,
+    1.68 at 6 s, 1.005 at 8 s, so the stop comes at the 8 s extraction)."""
+    out = tmp_path_factory.mktemp("threshold")
+    return _explore(out, "--max-travel", "1.0", "--set", "stop.min_uncertainty=1.2")
+
+
+def test_min_uncertainty_stops_the_run_at_the_first_U_below_it(
+    greedy_to_threshold, first_run
+):
+    record = greedy_to_threshold
+    summary, samples = record["summary"], record["samples"]
+    assert summary["stop_reason"] == "uncertainty threshold"
+    assert summary["travel_m"] < 1.0
+    scored = [s for s in samples if s["uncertainty"] is not None]
+    assert len(scored) >= 2
+    # The last sample is the first one whose U is below the threshold.
+    assert samples[-1]["uncertainty"] is not None
+    assert scored[-1]["uncertainty"] < 1.2
+    assert all(s["uncertainty"] >= 1.2 for s in scored[:-1])
+    # Up to there, the same run as without the threshold.
+    _, shorter = first_run
+    n = len(shorter["samples"])
+    assert samples[:n] == shorter["samples"]
+
+
+def test_another_seed_changes_only_the_error_sampling(first_run, tmp_path):
+    """The seed seeds the metrics' sampling (and a start jitter, 0 here): with
+    --seed 3 the robot does the same, the surface errors come out slightly
+    different."""
+    _, record = first_run
+    assert record["scenario"]["seed"] == 0
+    other = _explore(tmp_path / "seed3", "--seed", "3")
+    assert other["scenario"]["seed"] == 3
+    metric_keys = {"hausdorff_m", "p95_m", "mean_distance_m"}
+    changed = 0
+    assert len(other["samples"]) == len(record["samples"])
+    for a, b in zip(record["samples"], other["samples"], strict=True):
+        assert {k: v for k, v in a.items() if k not in metric_keys} == {
+            k: v for k, v in b.items() if k not in metric_keys
+        }
+        if a["hausdorff_m"] is not None:
+            changed += a["hausdorff_m"] != b["hausdorff_m"]
+            for key in metric_keys:
+                assert b[key] == pytest.approx(a[key], abs=5e-3)
+    assert changed >= 1
+    assert other["summary"]["final_hausdorff_m"] != pytest.approx(
+        record["summary"]["final_hausdorff_m"], abs=1e-9
+    )
+    assert other["summary"]["final_hausdorff_m"] == pytest.approx(
+        record["summary"]["final_hausdorff_m"], abs=5e-3
+    )
+
+
+def test_strategy_flag_runs_the_global_strategy(greedy_to_threshold, tmp_path):
+    """--strategy global: the same robot as greedy until the first surface
+    (nothing to plan on before), then another path."""
+    record = _explore(
+        tmp_path / "global", "--strategy", "global", "--max-travel", "0.6"
+    )
+    assert record["summary"]["stop_reason"] == "travel budget"
+    greedy = greedy_to_threshold["samples"]
+    first_surface = min(s["time_s"] for s in greedy if s["uncertainty"] is not None)
+    pairs = list(zip(record["samples"], greedy, strict=False))
+    before = [(a, b) for a, b in pairs if a["time_s"] < first_surface]
+    after = [(a, b) for a, b in pairs if a["time_s"] > first_surface + 0.5]
+    assert before and after
+    assert all(a == b for a, b in before)
+    assert any(abs(a["travel_m"] - b["travel_m"]) > 1e-3 for a, b in after)
+
+
+def test_object_flag_explores_that_object(first_run, tmp_path):
+    """--object sphere: the tip meets a 15 cm sphere at the origin, where the
+    scenario's box stood: later (its surface is 10 cm farther along the
+    approach), and every tactile point lies on the sphere."""
+    out = tmp_path / "sphere"
+    record = _explore(out, "--object", "sphere")
+    assert record["summary"]["stop_reason"] == "travel budget"
+    data = np.load(out / "data.npz")
+    touched = data["points"][data["targets"] == 0.0]
+    assert len(touched) >= 2
+    np.testing.assert_allclose(np.linalg.norm(touched, axis=1), 0.15, atol=2e-3)
+    # First contact when the tip sphere reaches the object, by hand: the
+    # sphere's surface at (x, z) = (0.05, 0.03) of the approach line, grown
+    # by the tip radius; the box's -y face at y = -0.25.
+    y_sphere = -math.sqrt((0.15 + TIP_RADIUS) ** 2 - START[0] ** 2 - START[2] ** 2)
+    t_sphere = _first_contact_time_by_hand(y_sphere)  # 5.21 s (measured 5.25)
+    t_box = _first_contact_time_by_hand(-0.25 - TIP_RADIUS)  # 3.0 s (3.03)
+    assert record["summary"]["first_contact_time_s"] == pytest.approx(t_sphere, abs=0.1)
+    _, box = first_run
+    assert box["summary"]["first_contact_time_s"] == pytest.approx(t_box, abs=0.1)
+
+
+# The shipped scenarios, as README.md lists them.
+DOCUMENTED_SCENARIOS = {
+    "box_greedy",
+    "box_global",
+    "box_floor_greedy",
+    "sphere_greedy",
+    "sphere_normal_finding",
+    "pr2_bowl_greedy",
+    "pr2_bowl_normal_finding",
+}
+
+
+def _cli(*args: str, timeout: float = 120.0):
+    """The installed ``drake-tactile`` entry point, as a user runs it."""
+    exe = Path(sys.executable).parent / "drake-tactile"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    env.pop("DRAKE_TACTILE_DEBUG", None)
+    return subprocess.run(
+        [str(exe), *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def test_cli_scenarios_lists_the_shipped_scenarios():
+    proc = _cli("scenarios", timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    names = proc.stdout.split()
+    assert names == sorted(names) and len(set(names)) == len(names)
+    assert DOCUMENTED_SCENARIOS <= set(names)
+    assert set(names) == {p.stem for p in (ROOT / "scenarios").glob("*.yaml")}
+
+
 @pytest.mark.parametrize(
     "args, needle",
     [
