@@ -9,6 +9,10 @@ Commands:
   drake-tactile compare --object SHAPE --out DIR
       Random and active point probing against the sliding strategies
       (the paper's Fig. 3e/f).
+  drake-tactile sweep SPEC.yaml --out DIR [--workers N] [--ray-address ADDR]
+      Many explorations (objects x placements x sizes x seeds x strategies x
+      overrides) on local processes or Ray; resumable; writes DIR/summary.csv,
+      DIR/summary.md and figures. `sweep --report DIR` rebuilds the report.
   drake-tactile scenarios
       List the shipped scenarios.
 
@@ -86,16 +90,16 @@ def _explore(args) -> int:
     record = run(scenario, out, meshcat=meshcat, progress=not args.quiet)
     s = record["summary"]
 
-    def fmt(value, spec, unit=""):
-        return format(value, spec) + unit if value is not None else "n/a"
+    def fmt(value, spec, unit="", scale=1.0):
+        return format(scale * value, spec) + unit if value is not None else "n/a"
 
     print(
         f"Done ({s['stop_reason']}): travel {s['travel_m']:.2f} m, "
         f"{s['n_points']} points, U {fmt(s['final_uncertainty'], '.4f')}, "
         f"Hausdorff {fmt(s['final_hausdorff_m'], '.3f', ' m')}, "
-        f"contact {100 * s['contact_fraction']:.0f} %, "
-        f"max force {s['max_contact_force_n']:.2f} N, "
-        f"real-time factor {s['realtime_factor']:.2f}"
+        f"contact {fmt(s['contact_fraction'], '.0f', ' %', 100.0)}, "
+        f"max force {fmt(s['max_contact_force_n'], '.2f', ' N')}, "
+        f"real-time factor {fmt(s['realtime_factor'], '.2f')}"
     )
     print(f"Wrote {out.resolve()}/run.json, surface.obj, data.npz and plots")
     if meshcat is not None and (args.wait or args.command == "demo"):
@@ -126,6 +130,27 @@ def _compare(args) -> int:
         sliding_runs=runs,
     )
     return 0
+
+
+def _sweep(args) -> int:
+    from drake_tactile.sweep import report, run_sweep
+
+    if args.report is not None:
+        if args.spec is not None:
+            raise ValueError("give either a sweep spec or --report DIR, not both")
+        report(args.report)
+        return 0
+    if args.spec is None or args.out is None:
+        raise ValueError("sweep needs a spec and --out DIR (or --report DIR)")
+    summary = run_sweep(
+        args.spec,
+        args.out,
+        workers=args.workers,
+        ray_address=args.ray_address,
+        extra_set=args.set,
+        progress=not args.quiet,
+    )
+    return 0 if summary["n_failed"] == 0 else 1
 
 
 def _scenarios(args) -> int:
@@ -164,7 +189,10 @@ def _parser() -> argparse.ArgumentParser:
             help="override a scenario field, e.g. controller.compliance=0.8 "
             "(dotted key, YAML value; repeatable; applied before the flags below)",
         )
-        p.add_argument("--strategy", choices=["greedy", "global"])
+        p.add_argument(
+            "--strategy",
+            choices=["greedy", "global", "random_probing", "active_probing"],
+        )
         p.add_argument("--object", help=f"{', '.join(_SHAPES)} or a .obj/.stl path")
         p.add_argument("--seed", type=int)
         p.add_argument("--max-travel", type=float, help="travel budget [m]")
@@ -200,6 +228,30 @@ def _parser() -> argparse.ArgumentParser:
         help="reuse existing sliding runs (e.g. greedy=out/box_greedy)",
     )
     compare.set_defaults(func=_compare)
+
+    sweep = sub.add_parser("sweep", help="many explorations, in parallel or on Ray")
+    sweep.add_argument("spec", nargs="?", help="sweep spec YAML (or a name in sweeps/)")
+    sweep.add_argument("--out", help="sweep directory (created; resumable)")
+    sweep.add_argument(
+        "--workers", type=int, help="parallel cases (default: the number of cores)"
+    )
+    sweep.add_argument(
+        "--ray-address",
+        metavar="ADDR",
+        help="run the cases on a Ray cluster; 'local' starts one here",
+    )
+    sweep.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field of every case's scenario (repeatable)",
+    )
+    sweep.add_argument(
+        "--report", metavar="DIR", help="only rebuild the report of a sweep in DIR"
+    )
+    sweep.add_argument("--quiet", action="store_true", help="no progress output")
+    sweep.set_defaults(func=_sweep)
 
     scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
     scenarios.set_defaults(func=_scenarios)

@@ -27,7 +27,8 @@ from pydrake.systems.analysis import Simulator
 
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
-from drake_tactile.scenario import Scenario, scenario_to_dict
+from drake_tactile.probing import LIFT_COST, PROBING_MARGIN, run_point_probing
+from drake_tactile.scenario import PROBING_STRATEGIES, Scenario, scenario_to_dict
 from drake_tactile.scene import scenario_object
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
@@ -95,6 +96,8 @@ def run(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if scenario.strategy.kind in PROBING_STRATEGIES:
+        return _run_probing(scenario, out)
     obj = scenario_object(scenario)
     diagram = build_exploration_diagram(scenario, meshcat, scene_dir=out / "scene")
     simulator = Simulator(diagram)
@@ -249,6 +252,115 @@ def run(
         "summary": summary,
     }
     _write_outputs(out, record, gp, final_mesh, meshcat)
+    return record
+
+
+def _run_probing(scenario: Scenario, out: Path) -> dict:
+    """A point-probing baseline (Fig. 3e/f) with run()'s outputs.
+
+    Random or active touch probing (:func:`drake_tactile.probing.run_point_probing`)
+    under the paper's travel-cost model: straight lines between touches from
+    the robot's start plus :data:`~drake_tactile.probing.LIFT_COST` per
+    touch, until the travel budget is spent (the probe that crosses it is
+    the last). No closed loop, so there are no forces, contact fractions or
+    simulated time; the estimate is extracted in the object's bounds grown by
+    :data:`~drake_tactile.probing.PROBING_MARGIN`, as ``compare`` does, and
+    scored like a sliding run (U after every probe, the surface error with
+    the loop's sampling density, the final estimate with the dense default).
+    """
+    start = time.perf_counter()
+    obj = scenario_object(scenario)
+    gp_params = {
+        "length_scale": scenario.gp.length_scale,
+        "noise_std": scenario.gp.noise_std,
+        "prior_mean": scenario.gp.prior_mean,
+    }
+    lower, upper = np.asarray(obj.bounds, dtype=float)
+    bounds = np.vstack([lower - PROBING_MARGIN, upper + PROBING_MARGIN])
+    budget = scenario.stop.max_travel
+    result = run_point_probing(
+        obj,
+        mode=scenario.strategy.kind.removesuffix("_probing"),
+        # Every probe costs at least LIFT_COST: enough to cross the budget.
+        n_probes=math.ceil(budget / LIFT_COST) + 1,
+        seed=scenario.seed,
+        gp_params=gp_params,
+        bounds=bounds,
+        resolution=scenario.gp.surface_resolution,
+        start=scenario.robot.initial_tip_position,
+        lift_cost=LIFT_COST,
+        samples_per_m2=LOOP_SAMPLES_PER_M2,
+        z_min=scenario.strategy.z_limit,
+    )
+    n = int(np.searchsorted(result.travel_m, budget - 1e-12) + 1)
+    n = min(n, len(result))
+    samples = [
+        {
+            "probe": k,
+            "time_s": None,
+            "travel_m": float(result.travel_m[k]),
+            "n_points": int(result.n_points[k]),
+            "uncertainty": _finite_or_none(result.uncertainty[k]),
+            "hausdorff_m": _finite_or_none(result.hausdorff[k]),
+            "p95_m": _finite_or_none(result.p95[k]),
+            "mean_distance_m": _finite_or_none(result.mean[k]),
+            "in_contact": None,
+            "contact_force_n": None,
+        }
+        for k in range(n)
+    ]
+    # The model of the first n probes: the GP's data are in insertion order.
+    m = int(result.n_points[n - 1])
+    gp = type(result.gp)(**gp_params)
+    gp.add(np.asarray(result.gp.points)[:m], np.asarray(result.gp.values)[:m])
+    mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
+    errors = None
+    if not mesh.is_empty:
+        errors = surface_error(
+            mesh,
+            obj,
+            ignore_support=True,
+            z_min=scenario.strategy.z_limit,
+            seed=scenario.seed,
+        )
+    wall = time.perf_counter() - start
+    summary = {
+        "stop_reason": (
+            "travel budget" if samples[-1]["travel_m"] >= budget else "probes used"
+        ),
+        "travel_m": samples[-1]["travel_m"],
+        "sim_time_s": None,
+        "n_probes": n,
+        "n_points": int(gp.num_points),
+        "n_surface_points": int(np.sum(np.asarray(gp.values) == 0.0)),
+        "final_uncertainty": None
+        if mesh.is_empty
+        else _finite_or_none(uncertainty_measure(mesh)),
+        "final_hausdorff_m": _finite_or_none(errors.hausdorff) if errors else None,
+        "final_estimate_to_truth_m": (
+            _finite_or_none(errors.estimate_to_truth) if errors else None
+        ),
+        "final_truth_to_estimate_m": (
+            _finite_or_none(errors.truth_to_estimate) if errors else None
+        ),
+        "final_p95_m": _finite_or_none(errors.p95) if errors else None,
+        "final_mean_distance_m": _finite_or_none(errors.mean) if errors else None,
+        "first_contact_time_s": None,
+        "max_contact_force_n": None,
+        "force_limit_n": scenario.controller.force_limit,
+        "contact_fraction": None,
+        "lift_cost_m": LIFT_COST,
+        "wall_time_s": wall,
+        "simulation_wall_time_s": None,
+        "metrics_wall_time_s": None,
+        "realtime_factor": None,
+    }
+    record = {
+        "scenario": scenario_to_dict(scenario),
+        "samples": samples,
+        "summary": summary,
+    }
+    _write_outputs(out, record, gp, mesh, None)
     return record
 
 

@@ -119,7 +119,9 @@ class GpConfig:
 class StrategyConfig:
     """Exploration strategy (section VI) and its acquisition function."""
 
-    # "greedy" (eq. 28) or "global" (eq. 29, receding horizon).
+    # "greedy" (eq. 28) or "global" (eq. 29, receding horizon) sliding, or a
+    # point-probing baseline, "random_probing" or "active_probing" (Fig. 3e/f;
+    # no closed loop: the paper's travel-cost model, drake_tactile.probing).
     kind: str = "greedy"
     # "variance" (eq. 9) or "normal_finding" (eq. 30).
     acquisition: str = "variance"
@@ -226,7 +228,10 @@ class Scenario:
 
 
 _ROBOTS = ("cylinder", "pr2")
-_STRATEGIES = ("greedy", "global")
+_STRATEGIES = ("greedy", "global", "random_probing", "active_probing")
+# The point-probing baselines of Fig. 3e/f (drake_tactile.probing), run under
+# the paper's travel-cost model instead of the closed loop.
+PROBING_STRATEGIES = ("random_probing", "active_probing")
 _ACQUISITIONS = ("variance", "normal_finding")
 _SENSOR_MODES = ("contact_point", "wrist_force")
 _COMPLIANCE_MODES = ("joint", "cartesian")

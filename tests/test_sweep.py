@@ -1,0 +1,418 @@
+"""Sweeps: spec loading, the case product, running (local and Ray), resuming
+and the report."""
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_tactile.scenario import ScenarioError, load_scenario
+from drake_tactile.sweep import (
+    expand_cases,
+    load_sweep_spec,
+    report,
+    run_sweep,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+SMOKE = ROOT / "sweeps" / "smoke.yaml"
+CLI = [sys.executable, "-m", "drake_tactile.cli"]
+# Columns that differ between two runs of the same case (timings).
+TIMING_COLUMNS = {"wall_time_s", "realtime_factor"}
+
+
+def _spec(tmp_path, text, name="spec.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def _without_timing(rows):
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+
+
+# ---- spec loading -----------------------------------------------------------
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("scenario: box_greedy\nbogus: 1\n", "bogus"),
+        ("scenario: box_greedy\nseeds: []\n", "seeds must not be empty"),
+        ("seeds: [1, 1]\n", "distinct"),
+        ("strategies: [sideways]\n", "unknown strategy 'sideways'"),
+        (
+            "placement: {offset_lower: [0, 0, 0.1], offset_upper: [0, 0, 0]}\n",
+            "offset_lower must not exceed",
+        ),
+        ("placement: {yaw_lower: 1.0, yaw_upper: 0.0}\n", "yaw_lower"),
+        (
+            "size: {scale_lower: 0.0, scale_upper: 1.0}\n",
+            "scale_lower must be positive",
+        ),
+        ("overrides: {controller.compliance: []}\n", "non-empty list"),
+        ("objects: [{shape: box, colour: red}]\n", "colour"),
+        ("seeds: [not, [valid\n", "bad sweep spec"),
+    ],
+)
+def test_bad_specs_are_refused_with_one_line(tmp_path, text, message):
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_sweep_spec(_spec(tmp_path, text))
+    assert "\n" not in str(info.value)
+
+
+def test_bad_override_key_is_refused_before_anything_runs(tmp_path):
+    spec, base = load_sweep_spec(
+        _spec(tmp_path, "overrides: {controller.no_such_gain: [1, 2]}\n")
+    )
+    with pytest.raises(ScenarioError, match="no_such_gain"):
+        expand_cases(spec, base)
+
+
+def test_cli_refuses_a_bad_spec_with_status_2(tmp_path):
+    spec = _spec(tmp_path, "seeds: []\n")
+    result = subprocess.run(
+        [*CLI, "sweep", str(spec), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0
+    assert "seeds must not be empty" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+# ---- the case product -------------------------------------------------------
+PRODUCT_SPEC = """
+name: product
+scenario: box_greedy
+objects:
+  - {shape: box, size: [0.4, 0.3, 0.2]}
+  - {shape: sphere, radius: 0.15}
+  - {shape: sphere, radius: 0.1}
+placement:
+  offset_lower: [-0.05, -0.04, 0.0]
+  offset_upper: [0.05, 0.04, 0.01]
+  yaw_lower: -1.0
+  yaw_upper: 1.0
+size: {scale_lower: 0.8, scale_upper: 1.2}
+seeds: [0, 1, 2]
+strategies: [greedy, global, random, active]
+overrides:
+  controller.compliance: [0.8, 1.0]
+"""
+
+
+def test_case_product_is_the_axes_product_and_deterministic(tmp_path):
+    spec, base = load_sweep_spec(_spec(tmp_path, PRODUCT_SPEC))
+    cases = expand_cases(spec, base)
+    assert len(cases) == 3 * 4 * 2 * 3
+    assert len({c.case_id for c in cases}) == len(cases)
+    assert expand_cases(spec, base) == cases  # same again, to the bit
+    assert {c.object_label for c in cases} == {"box", "sphere1", "sphere2"}
+    for c in cases:
+        s = load_scenario(c.scenario_yaml)
+        assert -0.05 <= c.offset[0] <= 0.05 and -0.04 <= c.offset[1] <= 0.04
+        assert 0.0 <= c.offset[2] <= 0.01
+        assert -1.0 <= c.yaw <= 1.0 and 0.8 <= c.scale <= 1.2
+        assert s.seed == c.seed
+        assert s.strategy.kind in (
+            "greedy",
+            "global",
+            "random_probing",
+            "active_probing",
+        )
+        assert s.controller.compliance == float(c.overrides[0].split("=")[1])
+        if c.object_label == "box":
+            np.testing.assert_allclose(
+                s.object.size, np.round(c.scale * np.array([0.4, 0.3, 0.2]), 6)
+            )
+            np.testing.assert_allclose(s.object.position, c.offset)
+            assert s.object.yaw == pytest.approx(c.yaw)
+    # One placement per (object, seed), shared by every strategy and override.
+    by_key = {}
+    for c in cases:
+        by_key.setdefault((c.object_label, c.seed), set()).add(
+            (c.offset, c.yaw, c.scale)
+        )
+    assert all(len(v) == 1 for v in by_key.values())
+    placements = {k: next(iter(v)) for k, v in by_key.items()}
+    assert len(set(placements.values())) == len(placements)  # all differ
+
+
+def test_fixed_set_and_cli_set_reach_every_case(tmp_path):
+    spec, base = load_sweep_spec(SMOKE)
+    cases = expand_cases(spec, base, ["controller.force_limit=2.5"])
+    for c in cases:
+        s = load_scenario(c.scenario_yaml)
+        assert s.stop.max_travel == 0.3  # the spec's own `set`
+        assert s.controller.force_limit == 2.5
+
+
+# ---- running ----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def smoke_sweep(tmp_path_factory):
+    """The smoke sweep run once with 2 local workers, as a user runs it."""
+    out = tmp_path_factory.mktemp("smoke") / "sweep"
+    result = subprocess.run(
+        [*CLI, "sweep", str(SMOKE), "--out", str(out), "--workers", "2"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
+    )
+    assert result.returncode == 0, result.stderr
+    return out, result
+
+
+@pytest.mark.slow
+def test_smoke_sweep_runs_end_to_end(smoke_sweep):
+    out, result = smoke_sweep
+    assert "4 cases, 0 already finished, 4 to run on 2 processes" in result.stdout
+    rows = _rows(out / "summary.csv")
+    assert [r["case_id"] for r in rows] == [
+        "sphere_greedy_s0",
+        "sphere_greedy_s1",
+        "sphere_random_s0",
+        "sphere_random_s1",
+    ]
+    for r in rows:
+        assert r["status"] == "done"
+        case = out / "cases" / r["case_id"]
+        record = json.loads((case / "run.json").read_text())
+        assert float(r["travel_m"]) == record["summary"]["travel_m"] >= 0.3
+        assert int(r["n_points"]) == record["summary"]["n_points"] > 0
+        assert (case / "surface.obj").stat().st_size > 0
+    greedy = [r for r in rows if r["strategy"] == "greedy"]
+    assert all(r["pass_force"] in ("True", "False") for r in greedy)
+    assert all(r["pass_all"] == "" for r in rows if r["strategy"] == "random")
+    assert (out / "figure_sphere.png").stat().st_size > 10_000
+    text = (out / "summary.md").read_text()
+    assert "| sphere / greedy | 2 |" in text and "| sphere / random | 2 |" in text
+
+
+@pytest.mark.slow
+def test_case_scenario_reproduces_the_case(smoke_sweep, tmp_path):
+    out, _ = smoke_sweep
+    case = out / "cases" / "sphere_greedy_s1"
+    result = subprocess.run(
+        [
+            *CLI,
+            "explore",
+            "--scenario",
+            str(case / "scenario.yaml"),
+            "--no-meshcat",
+            "--quiet",
+            "--out",
+            str(tmp_path / "again"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    again = json.loads((tmp_path / "again" / "run.json").read_text())
+    first = json.loads((case / "run.json").read_text())
+    assert again["samples"] == first["samples"]
+    assert again["scenario"] == first["scenario"]
+
+
+@pytest.mark.slow
+def test_second_invocation_runs_nothing_and_a_killed_case_runs_again(
+    smoke_sweep, tmp_path
+):
+    out0, _ = smoke_sweep
+    out = tmp_path / "sweep"
+    shutil.copytree(out0, out)
+    stamps = {p: p.stat().st_mtime_ns for p in out.glob("cases/*/run.json")}
+    summary = run_sweep(SMOKE, out, workers=2, progress=False)
+    assert summary["n_done"] == 4
+    assert {p: p.stat().st_mtime_ns for p in out.glob("cases/*/run.json")} == stamps
+
+    # A case killed mid-run: no case.json, a half-written run.json.
+    killed = out / "cases" / "sphere_greedy_s0"
+    (killed / "case.json").unlink()
+    (killed / "run.json").write_text('{"samples": [')
+    report(out, progress=False)
+    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
+    assert rows["sphere_greedy_s0"]["status"] == "incomplete"
+    run_sweep(SMOKE, out, workers=1, progress=False)
+    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
+    assert all(r["status"] == "done" for r in rows.values())
+    for p, stamp in stamps.items():
+        assert (p.stat().st_mtime_ns == stamp) == (p.parent != killed)
+    # The re-run case gives the same result as the first time.
+    before = _without_timing(_rows(out0 / "summary.csv"))
+    assert _without_timing(_rows(out / "summary.csv")) == before
+
+
+@pytest.mark.slow
+def test_a_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path):
+    spec = _spec(
+        tmp_path,
+        """
+name: failing
+scenario: sphere_greedy
+set: ["stop.max_travel=0.05"]
+objects:
+  - {shape: sphere, radius: -0.1}
+  - {shape: sphere, radius: 0.1}
+strategies: [random]
+""",
+    )
+    result = subprocess.run(
+        [*CLI, "sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1"],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 1
+    rows = {r["object"]: r for r in _rows(tmp_path / "out" / "summary.csv")}
+    assert rows["sphere1"]["status"] == "failed"
+    assert "sphere radius" in rows["sphere1"]["error"]
+    assert "\n" not in rows["sphere1"]["error"]
+    assert rows["sphere2"]["status"] == "done"
+    assert "## Failed cases" in (tmp_path / "out" / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_ray_gives_the_same_summary_as_local_workers(smoke_sweep, tmp_path):
+    pytest.importorskip("ray", reason="the Ray extra is not installed")
+    out0, _ = smoke_sweep
+    out = tmp_path / "ray"
+    result = subprocess.run(
+        [
+            *CLI,
+            "sweep",
+            str(SMOKE),
+            "--out",
+            str(out),
+            "--ray-address",
+            "local",
+            "--workers",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "to run on Ray (local)" in result.stdout
+    assert _without_timing(_rows(out / "summary.csv")) == _without_timing(
+        _rows(out0 / "summary.csv")
+    )
+
+
+# ---- the report ---------------------------------------------------------------
+def _fake_case(out, case_id, group, strategy, *, u, h, contact, force, travel):
+    """A finished case with a hand-made run.json: U and Hausdorff at the
+    given travels (lists of (travel, value)), summary figures as given."""
+    d = out / "cases" / case_id
+    d.mkdir(parents=True)
+    samples = [
+        {
+            "travel_m": t,
+            "uncertainty": uv,
+            "hausdorff_m": hv,
+            "p95_m": hv,
+            "mean_distance_m": hv / 2,
+        }
+        for (t, uv), (_, hv) in zip(u, h, strict=True)
+    ]
+    summary = {
+        "travel_m": travel,
+        "n_points": 10,
+        "contact_fraction": contact,
+        "max_contact_force_n": force,
+        "force_limit_n": 3.0,
+        "final_uncertainty": u[-1][1],
+        "final_hausdorff_m": h[-1][1],
+        "final_p95_m": h[-1][1],
+        "final_mean_distance_m": h[-1][1] / 2,
+        "realtime_factor": 1.0,
+        "stop_reason": "travel budget",
+    }
+    (d / "run.json").write_text(json.dumps({"samples": samples, "summary": summary}))
+    (d / "case.json").write_text(json.dumps({"status": "done", "wall_time_s": 1.0}))
+    return {
+        "case_id": case_id,
+        "group": group,
+        "object_label": "box",
+        "strategy": strategy,
+        "seed": 0,
+        "overrides": [],
+        "offset": [0, 0, 0],
+        "yaw": 0.0,
+        "scale": 1.0,
+    }
+
+
+def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
+    out = tmp_path / "sweep"
+    cases = [
+        # U at 1 m -> end: 1.0 -> 0.1 (10x), 0.8 -> 0.2 (4x), 0.6 -> 0.1 (6x).
+        _fake_case(
+            out,
+            "a",
+            "box / greedy",
+            "greedy",
+            u=[(0.5, 2.0), (1.2, 1.0), (3.0, 0.1)],
+            h=[(0.5, 0.30), (1.2, 0.12), (3.0, 0.04)],
+            contact=0.95,
+            force=4.4,
+            travel=3.0,
+        ),
+        _fake_case(
+            out,
+            "b",
+            "box / greedy",
+            "greedy",
+            u=[(0.6, 2.0), (1.0, 0.8), (3.1, 0.2)],
+            h=[(0.6, 0.30), (1.0, 0.09), (3.1, 0.06)],
+            contact=0.85,
+            force=3.1,
+            travel=3.1,
+        ),
+        _fake_case(
+            out,
+            "c",
+            "box / greedy",
+            "greedy",
+            u=[(0.4, 1.5), (1.5, 0.6), (3.2, 0.1)],
+            h=[(0.4, 0.20), (1.5, 0.08), (3.2, 0.01)],
+            contact=0.99,
+            force=4.6,
+            travel=3.2,
+        ),
+    ]
+    (out / "sweep.json").write_text(json.dumps({"name": "hand", "cases": cases}))
+    result = report(out, progress=False)
+    rows = {r["case_id"]: r for r in result["rows"]}
+    assert rows["a"]["U_1m"] == 1.0 and rows["b"]["U_1m"] == 0.8
+    assert rows["c"]["U_1m"] == 0.6
+    assert [rows[k]["pass_u_drop"] for k in "abc"] == [True, False, True]
+    assert [rows[k]["pass_contact"] for k in "abc"] == [True, False, True]
+    # 1.5x 3 N = 4.5 N.
+    assert [rows[k]["pass_force"] for k in "abc"] == [True, True, False]
+    assert [rows[k]["pass_all"] for k in "abc"] == [True, False, False]
+    # Hausdorff 10 cm first reached at 3.0, 1.0 and 1.5 m; 5 cm at 3.0, never, 3.2.
+    assert rows["a"]["travel_to_hausdorff_10cm_m"] == 3.0
+    assert rows["b"]["travel_to_hausdorff_5cm_m"] == float("inf")
+    assert rows["a"]["hausdorff_2m"] == 0.04  # the first point at or past 2 m
+    assert rows["a"]["hausdorff_4m"] is None  # never travelled 4 m
+    text = (out / "summary.md").read_text()
+    # Medians: U at 1 m 0.8 [0.7, 0.9]; U at end 0.1 [0.1, 0.15]; force 4.4.
+    assert "| 0.8 [0.7, 0.9] | 0.1 [0.1, 0.15] |" in text
+    assert "| 4.4 [3.75, 4.5] |" in text
+    assert "| all three | 33 % (1/3) |" in text
+    # Travel to 10 cm: median of (3.0, 1.0, 1.5) = 1.5; to 5 cm: (3.0, inf,
+    # 3.2) -> 3.2 with 2 of 3 reaching it; to 2 cm: only c -> not within budget.
+    assert "| 1.50 (3/3) | 3.20 (2/3) | not within budget (1/3) |" in text
+    assert "4.60 N (1.53x the limit) in `c`" in text
+    csv_rows = _rows(out / "summary.csv")
+    assert [r["pass_all"] for r in csv_rows] == ["True", "False", "False"]
