@@ -26,9 +26,8 @@ from pydrake.systems.analysis import Simulator  # noqa: E402
 from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import ConstantVectorSource  # noqa: E402
 
-from drake_tactile import pr2, pr2_setup  # noqa: E402
 from drake_tactile.diagram import build_exploration_diagram  # noqa: E402
-from drake_tactile.robots import add_cylinder_robot, cylinder_robot_spec  # noqa: E402
+from drake_tactile.robots import cylinder, pr2  # noqa: E402
 from drake_tactile.scenario import load_scenario  # noqa: E402
 from drake_tactile.scene import add_scene, scenario_object  # noqa: E402
 
@@ -58,9 +57,9 @@ def _pr2_baseline_diagram(scenario):
         MultibodyPlantConfig(time_step=scenario.time_step), builder
     )
     add_scene(plant, scenario_object(scenario))
-    handles = pr2_setup.add_robot(plant, scenario)
+    handles = pr2.add_to_plant(plant, scenario)
     plant.Finalize()
-    spec = pr2_setup.robot_spec(plant, scenario, handles)
+    spec = pr2.make_spec(plant, scenario, handles)
     plant.SetDefaultPositions(spec.q_nominal)
     context = plant.CreateDefaultContext()
     hold = pr2.counterbalance_torque(plant, context, handles)
@@ -80,9 +79,9 @@ def _cylinder_baseline_diagram(scenario):
         MultibodyPlantConfig(time_step=scenario.time_step), builder
     )
     add_scene(plant, scenario_object(scenario))
-    handles = add_cylinder_robot(plant, scenario)
+    handles = cylinder.add_to_plant(plant, scenario)
     plant.Finalize()
-    spec = cylinder_robot_spec(plant, scenario, handles)
+    spec = cylinder.make_spec(plant, scenario, handles)
     plant.SetDefaultPositions(spec.q_nominal)
     # Gravity on z and a 3 N push along the approach: the tip rests on the object.
     push = np.zeros(plant.num_actuators())

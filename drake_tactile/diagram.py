@@ -9,7 +9,10 @@
 (plus ``tactile_sensor_accelerometer``, Drake's Accelerometer at the tip,
 whose reading the wrist mode uses to take the tip's load out), with named
 subsystems and exported ports, and, when a Meshcat is given, the plant's
-MeshcatVisualizer and the SurfaceVisualizer.
+MeshcatVisualizer and the SurfaceVisualizer. The robot comes from the
+registry by ``robot.kind`` (:mod:`drake_tactile.robots`): it adds itself to
+the plant, gives its spec, and adds any systems of its own (the PR2's
+counterbalance); nothing here knows which robot it is.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_tactile.robots import add_cylinder_robot, cylinder_robot_spec
+from drake_tactile.robots.registry import get_robot
 from drake_tactile.scene import add_scene, scenario_object
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
@@ -56,14 +59,6 @@ EXPORTED_OUTPUTS = {
 }
 
 
-def _add_robot(plant, scenario):
-    if scenario.robot.kind == "pr2":
-        from drake_tactile import pr2_setup
-
-        return pr2_setup.add_robot(plant, scenario), pr2_setup.robot_spec
-    return add_cylinder_robot(plant, scenario), cylinder_robot_spec
-
-
 def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     """Builds the exploration diagram for a scenario; returns the Diagram.
 
@@ -79,9 +74,10 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     )
     obj = scenario_object(scenario)
     add_scene(plant, obj, scene_dir)
-    handles, make_spec = _add_robot(plant, scenario)
+    robot = get_robot(scenario.robot.kind)
+    handles = robot.add_to_plant(plant, scenario)
     plant.Finalize()
-    spec = make_spec(plant, scenario, handles)
+    spec = robot.make_spec(plant, scenario, handles)
     plant.SetDefaultPositions(spec.q_nominal)
 
     sensor = add_tactile_sensor(
@@ -166,10 +162,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
         sensor.GetOutputPort("contact_force"), monitor.GetInputPort("contact_force")
     )
 
-    if not spec.controller_gravity_compensation:
-        from drake_tactile import pr2_setup
-
-        pr2_setup.add_counterbalance(builder, plant, spec)
+    robot.add_systems(builder, plant, spec, handles)
 
     for system_name, ports in EXPORTED_OUTPUTS.items():
         system = builder.GetSubsystemByName(system_name)

@@ -11,6 +11,8 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
+from drake_tactile.robots.registry import ROBOT_KINDS
+
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
 
@@ -227,7 +229,7 @@ class Scenario:
     base_dir: str = ""
 
 
-_ROBOTS = ("cylinder", "pr2")
+_ROBOTS = ROBOT_KINDS
 _STRATEGIES = ("greedy", "global", "random_probing", "active_probing")
 # The point-probing baselines of Fig. 3e/f (drake_tactile.probing), run under
 # the paper's travel-cost model instead of the closed loop.

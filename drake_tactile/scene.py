@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 
 from drake_tactile.objects import GroundTruthObject, make_object
-from drake_tactile.robots import make_parser
+from drake_tactile.robots.common import make_parser
 
 _CONTACT = """
         <drake:proximity_properties>

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_tactile import pr2
 from drake_tactile.diagram import build_exploration_diagram
+from drake_tactile.robots import pr2
 from drake_tactile.scenario import load_scenario
 from drake_tactile.scene import scenario_object
 

@@ -24,7 +24,7 @@ from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_tactile import pr2
+from drake_tactile.robots import pr2
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -373,7 +373,7 @@ def test_no_shipped_file_downloads_remote_models():
 def test_tip_jacobian_matches_finite_differences_of_the_tip_position(exploration):
     """J_pos of the 1 kHz PD (``tip_jacobian``) is ``tip_kinematics``' J and
     the derivative of its tip position."""
-    from drake_tactile.robots import tip_jacobian, tip_kinematics
+    from drake_tactile.robots.common import tip_jacobian, tip_kinematics
 
     plant, _, handles = exploration
     context = plant.CreateDefaultContext()

@@ -14,7 +14,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_tactile.objects import SaladBowl
-from drake_tactile.robots import make_parser
+from drake_tactile.robots.common import make_parser
 from drake_tactile.scene import add_scene
 
 RADIUS = 0.03

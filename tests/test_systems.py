@@ -27,7 +27,8 @@ from drake_tactile.acquisition import VarianceAcquisition
 from drake_tactile.control.limit_force import LimitForceConfig
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.objects import make_object
-from drake_tactile.robots import add_cylinder_robot, cylinder_robot_spec
+from drake_tactile.robots.cylinder import add_to_plant as add_cylinder_robot
+from drake_tactile.robots.cylinder import make_spec as cylinder_robot_spec
 from drake_tactile.scenario import (
     ControllerConfig,
     GpConfig,

@@ -16,7 +16,7 @@ from drake_tactile.control.limit_force import (
     limit_force_torque,
     limit_force_update,
 )
-from drake_tactile.robots import RobotSpec, tip_jacobian
+from drake_tactile.robots.common import RobotSpec, tip_jacobian
 from drake_tactile.scenario import ControllerConfig
 
 

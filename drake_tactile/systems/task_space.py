@@ -18,7 +18,7 @@ from drake_tactile.control.tasks import (
     projected_reference,
     tangent_position_task,
 )
-from drake_tactile.robots import RobotSpec, tip_kinematics
+from drake_tactile.robots.common import RobotSpec, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
 
 

@@ -1,4 +1,5 @@
-"""Robots: model loading, the touch-sensor frame, gains and task settings.
+"""What every robot shares: the spec the systems read, the tip Jacobian,
+the model parser and the :class:`Robot` interface the builder calls.
 
 A :class:`RobotSpec` is everything the controllers need to know about a
 robot, so the systems stay robot-agnostic: the PR2 and the paper's cylinder
@@ -8,16 +9,18 @@ robot run through the same estimator, strategy and controllers.
 from __future__ import annotations
 
 import dataclasses as dc
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import JacobianWrtVariable
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-CYLINDER_URL = "package://drake_tactile/cylinder_robot/cylinder_robot.sdf"
-CYLINDER_TIP_RADIUS = 0.02
-
+#: ``models/`` (holds ``package.xml`` of the ROS-style package ``drake_tactile``).
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: The package manifest to register with ``PackageMap.AddPackageXml``.
+PACKAGE_XML = MODELS_DIR / "package.xml"
 
 _ORIGIN = np.zeros(3)
 
@@ -47,7 +50,7 @@ def tip_jacobian(plant, context, frame, q) -> np.ndarray:
 def make_parser(plant) -> Parser:
     """A Parser that knows the ``drake_tactile`` package (models ship in-repo)."""
     parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
     return parser
 
 
@@ -85,8 +88,9 @@ class RobotSpec:
     # Joint limits over the controlled joints (inf for none).
     lower: np.ndarray
     upper: np.ndarray
-    # Whether the joint controller adds gravity compensation (otherwise a
-    # counterbalance system feeds the applied generalized force input).
+    # Whether the joint controller adds gravity compensation (otherwise the
+    # robot's own systems, e.g. the PR2's counterbalance, feed the applied
+    # generalized force input).
     controller_gravity_compensation: bool = True
     pointing: PointingSpec | None = None
     joint_limit_weight: float = 0.0
@@ -101,53 +105,27 @@ class RobotSpec:
     height_limit_weight: float = 10.0
 
 
-def add_cylinder_robot(plant, scenario) -> dict:
-    """Adds the paper's 6-DoF cylinder robot; returns what finalize needs."""
-    parser = make_parser(plant)
-    (instance,) = parser.AddModelsFromUrl(CYLINDER_URL)
-    return {"model_instance": instance}
+def no_extra_systems(builder, plant, spec: RobotSpec, handles) -> None:
+    """The default :attr:`Robot.add_systems`: the robot needs nothing more."""
 
 
-def cylinder_robot_spec(plant, scenario, handles) -> RobotSpec:
-    """The cylinder robot's spec; call after ``plant.Finalize()``."""
-    c = scenario.controller
-    instance = handles["model_instance"]
-    tip = plant.GetBodyByName("tip", instance)
-    q0 = np.zeros(plant.num_positions())
-    start = np.asarray(scenario.robot.initial_tip_position, dtype=float)
-    if scenario.start_jitter > 0:
-        rng = np.random.default_rng(scenario.seed)
-        start = start + rng.normal(0.0, scenario.start_jitter, 3)
-    names = ["x_joint", "y_joint", "z_joint", "roll_joint", "pitch_joint", "yaw_joint"]
-    joints = [plant.GetJointByName(n, instance) for n in names]
-    for joint, value in zip(joints, [*start, 0.0, 0.0, 0.0], strict=True):
-        q0[joint.position_start()] = value
-    controlled = np.array([j.position_start() for j in joints])
-    kp = np.array([c.kp_translation] * 3 + [c.kp_rotation] * 3)
-    kd = np.array([c.kd_translation] * 3 + [c.kd_rotation] * 3)
-    posture = np.array([c.posture_weight] * 3 + [c.posture_rotation_weight] * 3)
-    return RobotSpec(
-        name="cylinder",
-        model_instance=instance,
-        tip_body=tip,
-        tip_radius=CYLINDER_TIP_RADIUS,
-        controlled=controlled,
-        q_nominal=q0,
-        kp=kp,
-        kd=kd,
-        posture_stiffness=posture,
-        posture_damping=posture,
-        lower=np.full(6, -np.inf),
-        upper=np.full(6, np.inf),
-        controller_gravity_compensation=True,
-        pointing=PointingSpec(
-            frame=plant.GetFrameByName("tool", instance),
-            tool_axis=np.array([0.0, 0.0, 1.0]),
-            target_axis=-np.asarray(scenario.robot.approach_direction, float),
-            weight=0.05,
-            damping=0.05,
-            follow_normal=True,
-        ),
-        min_tip_height=scenario.robot.min_tip_height,
-        max_tip_height=scenario.robot.max_tip_height,
-    )
+@dc.dataclass(frozen=True)
+class Robot:
+    """One kind of robot (a scenario's ``robot.kind``), as the builder uses it.
+
+    ``build_exploration_diagram`` calls, in this order:
+
+    1. ``add_to_plant(plant, scenario) -> handles`` on the unfinalized plant:
+       parse the model, weld what is fixed; ``handles`` is whatever the robot
+       wants back later (it must never go into a system's state).
+    2. ``make_spec(plant, scenario, handles) -> RobotSpec`` after
+       ``plant.Finalize()``: tip, gains, tasks, initial posture.
+    3. ``add_systems(builder, plant, spec, handles)`` once the exploration
+       systems are wired: anything else the robot needs in the diagram (the
+       PR2's counterbalance on the applied generalized force input).
+    """
+
+    kind: str
+    add_to_plant: Callable[[Any, Any], Any]
+    make_spec: Callable[[Any, Any, Any], RobotSpec]
+    add_systems: Callable[[Any, Any, RobotSpec, Any], None] = no_extra_systems
