@@ -208,12 +208,9 @@ def surface_path_length(
     from scipy.spatial import cKDTree
 
     V, F = obj.triangle_mesh()
-    V, F = _split_long_edges(np.asarray(V, float), np.asarray(F, int), resolution)
-    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    V, F = _split_long_edges(np.asarray(V, float), np.asarray(F, np.int64), resolution)
     n = len(V)
-    ones = np.ones(len(E))
-    ring = coo_matrix((ones, (E[:, 0], E[:, 1])), shape=(n, n)).tocsr()
-    ring = ((ring + ring.T) > 0).astype(np.int8)
+    ring = (igl.adjacency_matrix(F) > 0).astype(np.int8)
     reach = identity(n, dtype=np.int8, format="csr") + ring
     near = reach
     for _ in range(rings - 1):
@@ -229,24 +226,10 @@ def surface_path_length(
 
 
 def _split_long_edges(V, F, max_edge: float, max_rounds: int = 12):
-    """Midpoint-subdivides every triangle until all edges are <= max_edge."""
+    """Splits every triangle into four at its edge midpoints
+    (``igl.upsample``) until all edges are <= max_edge."""
     for _ in range(max_rounds):
-        lengths = np.linalg.norm(V[F] - V[np.roll(F, -1, axis=1)], axis=2)
-        if lengths.max() <= max_edge:
+        if np.linalg.norm(V[F] - V[np.roll(F, -1, axis=1)], axis=2).max() <= max_edge:
             break
-        edges = np.sort(np.stack([F, np.roll(F, -1, axis=1)], axis=2), axis=2)
-        unique, inverse = np.unique(edges.reshape(-1, 2), axis=0, return_inverse=True)
-        mids = 0.5 * (V[unique[:, 0]] + V[unique[:, 1]])
-        m = (len(V) + inverse.reshape(-1, 3)).astype(int)
-        V = np.vstack([V, mids])
-        a, b, c = F[:, 0], F[:, 1], F[:, 2]
-        ab, bc, ca = m[:, 0], m[:, 1], m[:, 2]
-        F = np.concatenate(
-            [
-                np.stack([a, ab, ca], 1),
-                np.stack([ab, b, bc], 1),
-                np.stack([ca, bc, c], 1),
-                np.stack([ab, bc, ca], 1),
-            ]
-        )
+        V, F = igl.upsample(V, F, 1)
     return V, F
