@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses as dc
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -246,7 +247,8 @@ def compare(
             scenarios' budget. Not used with ``sliding_runs``.
         sliding_runs: name -> directory of an existing run (with run.json)
             to use instead of running ``greedy`` and ``global`` here.
-        progress: print one line per method.
+        progress: print one line per method, and on a terminal a tqdm bar
+            over the methods (and each sliding run's travel bar).
 
     Returns:
         The dict written to compare.json: ``methods`` maps a method name to
@@ -262,10 +264,20 @@ def compare(
     if max_travel is not None and not (math.isfinite(max_travel) and max_travel > 0):
         raise ValueError(f"max_travel must be a positive number, got {max_travel}")
     out.mkdir(parents=True, exist_ok=True)
+    from tqdm import tqdm
+
+    n_methods = 2 + (len(SLIDING_SCENARIOS) if sliding_runs is None else 0)
+    bar = tqdm(
+        total=n_methods,
+        bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} methods [{elapsed}]",
+        disable=not (progress and sys.stderr.isatty()),
+        dynamic_ncols=True,
+    )
 
     def say(text):
         if progress:
-            print(text, flush=True)
+            bar.write(text)  # above the bar; a plain print off a terminal
+            sys.stdout.flush()
 
     base = _scenario_for("box_greedy", shape, seed, max_travel)
     obj = scenario_object(base)
@@ -279,6 +291,7 @@ def compare(
     for mode in ("random", "active"):
         say(f"{LABELS[mode]}: {n_probes} probes ...")
         methods[mode] = _probing_curve(obj, base, mode, n_probes, seed)
+        bar.update()
 
     if sliding_runs is None:
         from drake_tactile.run import run
@@ -286,8 +299,10 @@ def compare(
         for name, scenario_name in SLIDING_SCENARIOS.items():
             scenario = _scenario_for(scenario_name, shape, seed, max_travel)
             say(f"{LABELS[name]}: up to {scenario.stop.max_travel:g} m of travel ...")
-            run(scenario, out / name, meshcat=None, progress=False)
+            run(scenario, out / name, meshcat=None, progress=progress)
             sliding[name] = _sliding_curve(out / name, name, shape)
+            bar.update()
+    bar.close()
     methods.update(sliding)
 
     record = {

@@ -60,27 +60,28 @@ def _finite_or_none(value):
 
 
 class _Progress:
-    """A one-line progress bar on stderr (quiet when not a terminal)."""
+    """A tqdm bar over the travel budget on stderr (quiet when not a terminal)."""
 
     def __init__(self, enabled: bool, total: float):
-        self._enabled = enabled and sys.stderr.isatty()
+        from tqdm import tqdm
+
         self._total = total
+        self._bar = tqdm(
+            total=total,
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.1f} m [{elapsed}]{postfix}",
+            disable=not (enabled and sys.stderr.isatty()),
+            dynamic_ncols=True,
+        )
 
     def update(self, travel: float, t: float, n: int, u) -> None:
-        if not self._enabled:
+        if self._bar.disable:
             return
-        frac = min(travel / self._total, 1.0)
-        bar = "#" * int(30 * frac)
-        u_text = f"{u:.3f}" if u is not None else "  -  "
-        sys.stderr.write(
-            f"\r[{bar:<30}] {travel:5.2f}/{self._total:.1f} m  t={t:6.1f} s"
-            f"  points={n:5d}  U={u_text}"
-        )
-        sys.stderr.flush()
+        self._bar.n = min(travel, self._total)
+        u_text = f"{u:.3f}" if u is not None else "-"
+        self._bar.set_postfix_str(f"t={t:.1f} s points={n} U={u_text}")
 
     def close(self) -> None:
-        if self._enabled:
-            sys.stderr.write("\n")
+        self._bar.close()
 
 
 def run(
