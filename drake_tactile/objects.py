@@ -1236,6 +1236,8 @@ class MeshObject(GroundTruthObject):
     into the world.  ``support_height`` (world z, or ``None``) declares the
     plane it stands on; triangles lying in that plane (within 10 um) and
     facing down form the support face.  An inward-oriented file is flipped.
+    ``scale`` multiplies the file's coordinates (about the object frame's
+    origin) before anything else.
 
     Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a
     mesh that is not watertight and consistently oriented.
@@ -1244,10 +1246,14 @@ class MeshObject(GroundTruthObject):
     name = "mesh"
     _SUPPORT_PLANE_TOL = 1e-5
 
-    def __init__(self, path, position=(0.0, 0.0, 0.0), support_height=None):
+    def __init__(
+        self, path, position=(0.0, 0.0, 0.0), support_height=None, scale=1.0
+    ):
         super().__init__(position)
         self.path = pathlib.Path(path)
+        self.scale = _positive(scale, "mesh scale")
         V, F = geometry.load_mesh(self.path)
+        V = V * self.scale
         geometry.check_watertight(F, what=f"mesh {self.path}")
         mesh = geometry.TriangleMesh(V, F).oriented_outward()
         self._mesh = mesh
@@ -1274,7 +1280,7 @@ class MeshObject(GroundTruthObject):
         return self._support_height
 
     def _params(self):
-        return {"path": str(self.path)}
+        return {"path": str(self.path), "scale": self.scale}
 
     def _bounds_local(self):
         return self._mesh.bounds

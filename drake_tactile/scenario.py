@@ -49,6 +49,8 @@ class ObjectConfig:
     on_support: bool | None = None
     # Watertight .obj/.stl file for shape "mesh" (relative to the scenario file).
     path: str | None = None
+    # Shape "mesh": factor on the file's coordinates [-].
+    scale: float | None = None
 
     def params(self) -> dict:
         """The non-empty shape parameters, as keyword arguments."""
@@ -252,7 +254,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """
     text = str(name_or_path)
     path = Path(text)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    if "\n" in text:  # YAML text (too long to stat as a file name)
+        data, base_dir = text, Path.cwd()
+    elif path.suffix in (".yaml", ".yml") or path.exists():
         if not path.exists():
             raise ScenarioError(f"scenario file not found: {path}")
         data, base_dir = path.read_text(), path.resolve().parent

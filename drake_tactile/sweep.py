@@ -278,6 +278,8 @@ def _draw_placement(spec: SweepSpec, seed: int, label: str):
 
 
 def _placed_object(entry: ObjectConfig, offset, yaw, scale, base_dir: Path):
+    if entry.path is not None and not Path(entry.path).is_absolute():
+        entry = dc.replace(entry, path=str((base_dir / entry.path).resolve()))
     obj = dc.replace(entry)
     obj.position = [
         round(p + d, 6) for p, d in zip(entry.position, offset, strict=True)
@@ -286,18 +288,31 @@ def _placed_object(entry: ObjectConfig, offset, yaw, scale, base_dir: Path):
     obj.yaw = round(total_yaw, 6) if total_yaw else None
     if scale != 1.0:
         if obj.shape == "mesh":
-            raise ScenarioError(
-                "a size scale cannot be applied to a mesh object; use scale 1"
-            )
+            obj.scale = round(scale * (entry.scale or 1.0), 6)
         for name in _SCALED_FIELDS:
             value = getattr(obj, name)
             if isinstance(value, list):
                 setattr(obj, name, [round(scale * v, 6) for v in value])
             elif value is not None:
                 setattr(obj, name, round(scale * value, 6))
-    if obj.path is not None and not Path(obj.path).is_absolute():
-        obj.path = str((base_dir / obj.path).resolve())
+    if scale != 1.0:
+        # An object standing on a support keeps standing on it: scaling
+        # about the object's origin would move its base (a box's origin is
+        # its centre), so shift it back down to where it stood.
+        from drake_tactile.objects import make_object
+
+        before = make_object(entry.shape, **_unplaced(entry)).support_height
+        after = make_object(obj.shape, **_unplaced(obj)).support_height
+        if before is not None and after is not None:
+            obj.position[2] = round(obj.position[2] + before - after, 6)
     return obj
+
+
+def _unplaced(entry: ObjectConfig) -> dict:
+    params = entry.params()
+    params.pop("position", None)
+    params.pop("yaw", None)
+    return params
 
 
 def _slug(text: str) -> str:

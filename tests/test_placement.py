@@ -1,6 +1,8 @@
 """Objects turned about the vertical axis (``yaw``), as sweeps place them."""
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +10,8 @@ import pytest
 from drake_tactile.objects import make_object
 from drake_tactile.scenario import load_scenario, override_scenario
 from drake_tactile.scene import scenario_object
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _turn(points, yaw, about):
@@ -73,3 +77,44 @@ def test_scenario_yaw_reaches_the_object():
 def test_yaw_must_be_finite():
     with pytest.raises(ValueError, match="yaw"):
         make_object("box", yaw=float("nan"))
+
+
+def test_mesh_scale_multiplies_the_file_coordinates():
+    path = ROOT / "models" / "objects" / "bent_tube.obj"
+    one = make_object("mesh", path=path)
+    big = make_object("mesh", path=path, scale=1.2)
+    rng = np.random.default_rng(3)
+    X = rng.uniform(one.bounds[0] - 0.05, one.bounds[1] + 0.05, (300, 3))
+    np.testing.assert_allclose(
+        big.signed_distance(1.2 * X), 1.2 * one.signed_distance(X), atol=1e-12
+    )
+    assert big.volume == pytest.approx(1.2**3 * one.volume, rel=1e-9)
+
+
+def test_shipped_bent_tube_is_its_closed_form_within_the_grid_error():
+    """The shipped mesh: watertight (it loads), the analytic tube's volume
+    within 1 %, and its distances within 0.5 mm of the closed form."""
+    spec = importlib.util.spec_from_file_location(
+        "make_bent_tube", ROOT / "models" / "objects" / "make_bent_tube.py"
+    )
+    tube = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tube)
+    obj = make_object("mesh", path=ROOT / "models" / "objects" / "bent_tube.obj")
+    r, R = tube.TUBE_RADIUS, tube.BEND_RADIUS
+    volume = math.pi * r**2 * math.pi * R + 4.0 / 3.0 * math.pi * r**3
+    assert obj.volume == pytest.approx(volume, rel=0.01)
+    rng = np.random.default_rng(4)
+    X = rng.uniform(obj.bounds[0] - 0.05, obj.bounds[1] + 0.05, (3000, 3))
+    error = np.abs(obj.signed_distance(X) - tube.bent_tube_signed_distance(X))
+    assert error.max() < 5e-4
+    # Non-convex: the middle of the U lies outside the tube, inside its hull.
+    assert obj.signed_distance([0.0, 0.0, 0.0])[0] > 0.05
+
+
+def test_a_long_inline_yaml_scenario_loads():
+    """YAML text longer than a file name can be (it once raised OSError)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    text = yaml_dump_typed(load_scenario("pr2_bowl_greedy"))
+    assert len(text) > 1000
+    assert load_scenario(text).robot.kind == "pr2"
