@@ -588,7 +588,11 @@ def run_sweep(
         print(
             f"Sweep '{spec.name}': {len(cases)} cases, {len(cases) - len(todo)} "
             f"already finished, {len(todo)} to run on "
-            + (f"Ray ({ray_address})" if ray_address else f"{workers} process{'es' if workers > 1 else ''}"),
+            + (
+                f"Ray ({ray_address})"
+                if ray_address
+                else f"{workers} process{'es' if workers > 1 else ''}"
+            ),
             flush=True,
         )
     bar = _Bar(len(todo), progress)
