@@ -107,6 +107,31 @@ def test_ignore_support_drops_the_unexplored_floor():
     assert err_all.hausdorff == pytest.approx(0.005, abs=1e-9)
     # an estimate error inside the band is not scored; just above it, it is
     assert SUPPORT_BAND == pytest.approx(0.01)
+    exact_V, exact_F = box.triangle_mesh()
+    for z, scored in ((0.0085, False), (0.0115, True)):
+        # The exact box plus a 4 mm sliver 5 mm off its +x face, from
+        # z - 1 mm to z + 1 mm above the floor (support_height 0).
+        sliver = np.array(
+            [
+                [0.205, -0.002, z - 0.001],
+                [0.205, 0.002, z - 0.001],
+                [0.205, 0.0, z + 0.001],
+            ]
+        )
+        V2 = np.vstack([exact_V, sliver])
+        F2 = np.vstack([exact_F, [[len(exact_V), len(exact_V) + 1, len(exact_V) + 2]]])
+        err = surface_error((V2, F2), box)
+        if scored:
+            assert err.estimate_to_truth == pytest.approx(0.005, abs=1e-9)
+            assert err.hausdorff == pytest.approx(0.005, abs=1e-9)
+        else:
+            assert err.hausdorff < 1e-9
+        # Not ignoring the support, the sliver always counts.
+        err_all = surface_error((V2, F2), box, ignore_support=False)
+        assert err_all.estimate_to_truth == pytest.approx(0.005, abs=1e-9)
+    # The band is a parameter: 5 mm lets the lower sliver count too.
+    err = surface_error((V2 - [0, 0, 0.003], F2), box, support_band=0.005)
+    assert err.estimate_to_truth == pytest.approx(0.005, abs=1e-9)
 
 
 def test_z_min_scores_only_the_part_above():
