@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.objects import make_object
 from drake_tactile.probing import ProbingResult, run_point_probing
+from drake_tactile.surface import extract_surface
 
 RES = 16  # coarse marching-cubes grid: nodes along the longest axis
 
@@ -29,6 +31,18 @@ class _Scripted:
 
     def __getattr__(self, name):
         return getattr(self._obj, name)
+
+
+def _dense_variance(X, Q, length=0.2, noise=0.3):
+    """GP variance (3) at Q (m, 3) from data X (n, 3) by a dense solve."""
+
+    def k(A, B):
+        d2 = ((A[:, None, :] - B[None, :, :]) ** 2).sum(-1)
+        return 1.0 / np.sqrt(d2 + length**2)
+
+    G = k(X, X) + noise**2 * np.eye(len(X))
+    Kq = k(Q, X)
+    return 1.0 / length - np.einsum("ij,ji->i", Kq, np.linalg.solve(G, Kq.T))
 
 
 def _assert_same(a: ProbingResult, b: ProbingResult):
@@ -108,6 +122,27 @@ def test_active_targets_max_variance_vertex(sphere):
     np.testing.assert_allclose(
         res.points, sphere.closest_point(res.targets), atol=1e-12
     )
+    # Each active target is the vertex of largest GP variance on the surface
+    # extracted from the points gathered so far: the variance (3) here by a
+    # dense solve with the paper's kernel (7), l = 0.2, sigma_n = 0.3.
+    X, y = np.asarray(res.gp.points), np.asarray(res.gp.values)
+    lower, upper = np.asarray(sphere.bounds, float)
+    margin = 0.2 * np.max(upper - lower) + 0.02  # the documented default bounds
+    bounds = np.vstack([lower - margin, upper + margin])
+    for k in range(1, 6):
+        n = res.n_points[k - 1]
+        gp = GPImplicitSurface(length_scale=0.2, noise_std=0.3)
+        gp.add(X[:n], y[:n])
+        V = extract_surface(gp, bounds, RES, with_variance=False).vertices
+        variance = _dense_variance(X[:n], V)
+        target = res.targets[k]
+        # (a GP built in one go: the same surface to rounding)
+        gap = np.linalg.norm(V - target, axis=1)
+        assert gap.min() < 1e-9, "the target is not a vertex of the surface"
+        assert variance[np.argmin(gap)] >= variance.max() - 1e-9
+        # ... and it is where the data is not: far from every touch so far.
+        nearest = np.min(np.linalg.norm(res.points[:k] - target, axis=1))
+        assert nearest > 0.1
 
 
 def test_active_reduces_uncertainty_faster_than_random(sphere):
