@@ -13,8 +13,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_tactile import diagram as diagram_module
 from drake_tactile.diagram import EXPORTED_OUTPUTS, build_exploration_diagram
-from drake_tactile.scenario import load_scenario, scenario_names
-from drake_tactile.scene import scenario_object
+from drake_tactile.scenario import load_scenario, scenario_names, scenario_object
 
 # 3 cm from the -y face of the box (at y = -0.25) to the tip sphere
 # (radius 2 cm): first contact after ~0.6 s at the 5 cm/s approach.
@@ -28,6 +27,32 @@ OUR_SYSTEMS = (
     "joint_controller",
     "monitor",
 )
+
+
+# Exported output port -> the subsystem whose port it is.
+CALLER_PORTS = {
+    "in_contact": "tactile_sensor",
+    "contact_point": "tactile_sensor",
+    "contact_force": "tactile_sensor",
+    "tip_position": "tactile_sensor",
+    "gp_model": "gp_estimator",
+    "num_points": "gp_estimator",
+    "has_surface": "gp_estimator",
+    "surface_mesh": "gp_estimator",
+    "uncertainty": "gp_estimator",
+    "surface_version": "gp_estimator",
+    "direction": "strategy",
+    "acquisition_value": "strategy",
+    "goal_index": "strategy",
+    "desired_state": "task_space_controller",
+    "surface_normal": "task_space_controller",
+    "actuation": "joint_controller",
+    "limit_force_state": "joint_controller",
+    "travel": "monitor",
+    "max_contact_force": "monitor",
+    "first_contact_time": "monitor",
+    "robot_state": "plant",
+}
 
 
 def box_greedy(start=NEAR_START):
@@ -55,6 +80,24 @@ def test_builds_every_shipped_scenario(name, tmp_path):
     assert diagram.get_name() == "drake_tactile_exploration"
 
     context = diagram.CreateDefaultContext()
+    # The exported outputs are exactly the ones callers wire (run.py, the
+    # apps, the benchmarks), written out here rather than read back from the
+    # builder's own table.
+    exported_names = {
+        diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())
+    }
+    assert exported_names == set(CALLER_PORTS)
+    for port, system_name in CALLER_PORTS.items():
+        if system_name == "plant":
+            continue
+        system = diagram.GetSubsystemByName(system_name)
+        sub_context = system.GetMyContextFromRoot(context)
+        exported = diagram.GetOutputPort(port).Eval(context)
+        own = system.GetOutputPort(port).Eval(sub_context)
+        if isinstance(own, np.ndarray):
+            np.testing.assert_array_equal(exported, own)
+        else:
+            assert type(exported) is type(own)
     # Every port a caller needs is exported by name, and is the named
     # subsystem's own port.
     for system_name, ports in EXPORTED_OUTPUTS.items():
