@@ -139,6 +139,34 @@ def test_multi_point_adds_of_mixed_sizes():
     np.testing.assert_array_equal(gp.values, Y)
 
 
+def test_appends_larger_than_the_block_size_match_a_dense_solve():
+    """One add of more points than the blocked update's largest block
+    (gpis._BLOCK_MAX = 2048) is split into blocks; the model must still be
+    the dense posterior: on a fresh model (a last block of one point) and
+    after a few row-by-row appends (every block with earlier rows)."""
+    from drake_tactile import gpis
+
+    block = gpis._BLOCK_MAX
+    assert block == 2048
+    rng = np.random.default_rng(7)
+    n = block + 57
+    X = sphere_points(rng, n, 0.15) + rng.normal(0.0, 0.02, (n, 3))
+    Y = (rng.uniform(size=n) < 0.3).astype(float)
+    Q = rng.uniform(-0.3, 0.3, (40, 3))
+
+    fresh = GPImplicitSurface()
+    fresh.add(X[: block + 1], Y[: block + 1])
+    after_rows = GPImplicitSurface()
+    after_rows.add(X[:5], Y[:5])  # below _BLOCK_MIN: row by row
+    after_rows.add(X[5:], Y[5:])  # blocks [5, 2053) and [2053, 2105)
+    for model, m in ((fresh, block + 1), (after_rows, n)):
+        assert model.num_points == m
+        mean, var = dense_posterior(X[:m], Y[:m], Q)
+        np.testing.assert_allclose(model.mean(Q), mean, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.variance(Q), var, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(model.points, X[:m])
+
+
 def test_sphere_interior_is_negative_and_far_field_tends_to_prior():
     rng = np.random.default_rng(3)
     X = np.vstack([sphere_points(rng, 200, 0.15), sphere_points(rng, 6, 0.35)])
