@@ -29,10 +29,11 @@ def test_uncertainty_falls_steadily(record):
         [s["uncertainty"] for s in record["samples"] if s["uncertainty"] is not None]
     )
     # Measured: U from 2.07 at the first surface to 0.157 at 1.14 m, each
-    # extraction at least 0.014 below the one before.
+    # extraction at least 0.014 below the one before: U falls at every
+    # extraction (strictly; a rise of any size fails).
     assert len(U) >= 10
     assert U[0] > 1.5
-    assert np.all(np.diff(U) < 0.005)
+    assert np.all(np.diff(U) < 0.0)
     assert U[-1] < 0.15 * U[0]
 
 

@@ -38,8 +38,6 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.scene import add_scene
 from drake_tactile.strategies import (
-    GlobalStrategy,
-    direction_along_path,
     greedy_direction,
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
@@ -609,31 +607,162 @@ def test_normal_finding_keeps_holding_still_after_the_last_goal():
     np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
 
 
+def _greedy_by_hand(gp, x, alpha):
+    """Eq. (28) with finite-difference gradients of the GP mean and variance."""
+    g_mean = fd_gradient(lambda p: gp.mean(p)[0], x)
+    n = g_mean / np.linalg.norm(g_mean)
+    P = np.eye(3) - np.outer(n, n)
+    g_var = P @ fd_gradient(lambda p: gp.variance(p)[0], x)
+    return alpha * g_var / np.linalg.norm(g_var)
+
+
+def _mesh_graph_by_hand(V, faces, a):
+    """Adjacency {i: [(j, w)]} of the mesh edges, w = int_0^1 L / a(t) dt for a
+    linear along the edge (29a): L (ln a_j - ln a_i) / (a_j - a_i)."""
+    adjacency = {i: [] for i in range(len(V))}
+    edges = set()
+    for f in faces:
+        for i, j in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])):
+            if i != j:
+                edges.add((min(i, j), max(i, j)))
+    for i, j in edges:
+        L = float(np.linalg.norm(V[j] - V[i]))
+        if abs(a[j] - a[i]) < 1e-12 * a[i]:
+            w = L / a[i]
+        else:
+            w = L * (math.log(a[j]) - math.log(a[i])) / (a[j] - a[i])
+        adjacency[i].append((j, w))
+        adjacency[j].append((i, w))
+    return adjacency
+
+
+def _dijkstra_by_hand(adjacency, source):
+    import heapq
+
+    dist = {source: 0.0}
+    queue = [(0.0, source)]
+    while queue:
+        d, i = heapq.heappop(queue)
+        if d > dist[i]:
+            continue
+        for j, w in adjacency[i]:
+            if d + w < dist.get(j, math.inf):
+                dist[j] = d + w
+                heapq.heappush(queue, (d + w, j))
+    return dist
+
+
+def _point_ahead(path, s):
+    """The point at arc length s along a polyline (k, 3), walking its legs."""
+    for p, q in zip(path[:-1], path[1:], strict=True):
+        leg = float(np.linalg.norm(q - p))
+        if s <= leg:
+            return p + (s / leg) * (q - p)
+        s -= leg
+    return path[-1]
+
+
+def _global_strategy_sim(gp, x, horizon, alpha=0.04):
+    config = StrategyConfig(
+        kind="global",
+        alpha=alpha,
+        horizon=horizon,
+        replan_period=1.0,
+        plan_resolution=0.03,
+    )
+    return strategy_sim(config, gp, x)
+
+
 def test_global_strategy_follows_its_plan():
+    """The planned path (29) checked independently. With a horizon longer
+    than the plan: it starts at the contact point, runs along mesh edges from
+    the nearest vertex to the largest-variance vertex (on the unseen lower
+    half), and its warped length is the shortest one, by a Dijkstra written
+    here on edge costs by the closed form. With a 10 cm horizon: the first
+    10 cm of that path, and d points alpha along it, in the tangent plane."""
     gp = hemisphere_gp()
     alpha = 0.04
-    config = StrategyConfig(
-        kind="global", alpha=alpha, horizon=0.1, replan_period=1.0, plan_resolution=0.03
-    )
-    strategy, simulator, context = strategy_sim(config, gp, _EQUATOR)
+    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.03, with_variance=False)
+    V = mesh.vertices
+    a = gp.variance(V)  # the acquisition (9) at the planning mesh's vertices
+    graph = _mesh_graph_by_hand(V, mesh.faces, a)
+    cost = {(i, j): w for i in graph for j, w in graph[i]}
+    start = int(np.argmin(np.linalg.norm(V - _EQUATOR, axis=1)))
+    from_start = _dijkstra_by_hand(graph, start)
+    target = max(from_start, key=lambda i: a[i])
+    assert V[target][2] < -0.05  # the unseen lower half
+
+    strategy, simulator, context = _global_strategy_sim(gp, _EQUATOR, horizon=1.0)
     np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
     simulator.AdvanceTo(0.1)  # the first replan, at t = 0
+    assert context.num_abstract_states() == 1
+    plan = np.array(context.get_abstract_state(0).get_value())
+    np.testing.assert_array_equal(plan[0], _EQUATOR)
+    vertices = [int(np.flatnonzero(np.all(V == p, axis=1))[0]) for p in plan[1:]]
+    assert vertices[0] == start and vertices[-1] == target
+    assert all(e in cost for e in zip(vertices[:-1], vertices[1:], strict=True))
+    warped = sum(cost[e] for e in zip(vertices[:-1], vertices[1:], strict=True))
+    assert warped == pytest.approx(from_start[target], rel=1e-9)
+    assert np.linalg.norm(np.diff(plan, axis=0), axis=1).sum() < 1.0  # uncut
+
+    strategy, simulator, context = _global_strategy_sim(gp, _EQUATOR, horizon=0.1)
+    simulator.AdvanceTo(0.1)
     d = np.array(strategy.GetOutputPort("direction").Eval(context))
+    path = np.array(context.get_abstract_state(0).get_value())
+    legs = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert legs.sum() == pytest.approx(0.1, rel=1e-12)
+    np.testing.assert_array_equal(path[:-1], plan[: len(path) - 1])
+    np.testing.assert_allclose(path[-1], _point_ahead(plan, 0.1), atol=1e-15)
+    # d: the part of the vector to the point alpha ahead in the tangent plane
+    # (16), rescaled to alpha.
     np.testing.assert_allclose(np.linalg.norm(d), alpha, rtol=1e-12)
-    # The same plan (29), computed with the pure library.
-    planner = GlobalStrategy(VarianceAcquisition(), horizon=0.1)
-    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.03, with_variance=False)
-    path = planner.receding_horizon(planner.plan(gp, mesh, _EQUATOR), 0.1)
-    expected = direction_along_path(path, _EQUATOR, alpha)
-    # Only its tangential part moves the tip (16), rescaled to alpha.
     n = gp.normal(_EQUATOR)[0]
-    expected = expected - (expected @ n) * n
+    ahead = _point_ahead(path, alpha) - _EQUATOR
+    expected = ahead - (ahead @ n) * n
     np.testing.assert_allclose(
         d, alpha * expected / np.linalg.norm(expected), atol=1e-12
     )
     assert abs(d @ n) < 1e-12
-    # The plan heads for the most uncertain region: the unseen lower half.
     assert d[2] < 0
+
+
+def test_global_strategy_falls_back_to_greedy_and_replans_on_its_period():
+    gp = hemisphere_gp()
+    alpha = 0.04
+    strategy, simulator, context = _global_strategy_sim(gp, _EQUATOR, 0.1, alpha)
+
+    def direction():
+        return np.array(strategy.GetOutputPort("direction").Eval(context))
+
+    def path():
+        return np.array(context.get_abstract_state(0).get_value())
+
+    simulator.AdvanceTo(0.1)
+    first = path()
+    # The tip reaches the end of the planned path: nothing is left to follow,
+    # so d is the greedy step (28) of the last 5 Hz tick (at t = 0, at the
+    # equator) until the next re-plan.
+    end = first[-1].copy()
+    strategy.GetInputPort("contact_point").FixValue(context, end)
+    np.testing.assert_allclose(
+        direction(), _greedy_by_hand(gp, _EQUATOR, alpha), atol=1e-7
+    )
+    # The ticks at 0.2 ... 0.8 s take the greedy step at the new point; the
+    # plan stays as it was (re-planned once a second).
+    simulator.AdvanceTo(0.99)
+    np.testing.assert_array_equal(path(), first)
+    np.testing.assert_allclose(direction(), _greedy_by_hand(gp, end, alpha), atol=1e-7)
+    # At t = 1 s a new plan from where the tip is now, and d follows it.
+    simulator.AdvanceTo(1.01)
+    second = path()
+    np.testing.assert_array_equal(second[0], end)
+    assert not np.array_equal(second, first)
+    n = gp.normal(end)[0]
+    ahead = _point_ahead(second, alpha) - end
+    expected = ahead - (ahead @ n) * n
+    np.testing.assert_allclose(
+        direction(), alpha * expected / np.linalg.norm(expected), atol=1e-12
+    )
 
 
 # ---------------------------------------------------------------------------
