@@ -607,6 +607,91 @@ def test_normal_finding_keeps_holding_still_after_the_last_goal():
     np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
 
 
+def _tangential_step_by_hand(gp, x, alpha, acquisition):
+    """Eq. (28) for a scalar acquisition(p), by finite differences."""
+    g_mean = fd_gradient(lambda p: gp.mean(p)[0], x)
+    n = g_mean / np.linalg.norm(g_mean)
+    g = fd_gradient(acquisition, x)
+    g = g - (g @ n) * n
+    return alpha * g / np.linalg.norm(g)
+
+
+@pytest.mark.parametrize("below", [0.05, -0.05])
+def test_strategy_applies_the_range_restriction(below):
+    """z_limit set: the strategy slides on a~ = V_F + P, eqs. (31)-(32), with
+    P = -c (z - z_limit)^2 below the limit. 5 cm below it (c = 100) the
+    penalty's upward pull beats the variance's downward one and d turns up;
+    above the limit nothing changes."""
+    gp = hemisphere_gp()
+    x, alpha, c = _EQUATOR, 0.04, 100.0
+    z_limit = x[2] + below
+    strategy, simulator, context = strategy_sim(
+        StrategyConfig(kind="greedy", alpha=alpha, z_limit=z_limit, z_penalty=c), gp, x
+    )
+    simulator.AdvanceTo(0.1)
+    d = np.array(strategy.GetOutputPort("direction").Eval(context))
+    value = strategy.GetOutputPort("acquisition_value").Eval(context)[0]
+
+    def restricted(p):
+        return gp.variance(p)[0] - c * min(p[2] - z_limit, 0.0) ** 2
+
+    unrestricted = _tangential_step_by_hand(gp, x, alpha, lambda p: gp.variance(p)[0])
+    assert unrestricted[2] < -0.9 * alpha  # toward the unseen lower half
+    np.testing.assert_allclose(value, restricted(x), rtol=1e-12)
+    if below > 0:
+        assert value == pytest.approx(gp.variance(x)[0] - c * below**2, rel=1e-12)
+        np.testing.assert_allclose(
+            d, _tangential_step_by_hand(gp, x, alpha, restricted), atol=1e-6
+        )
+        assert d[2] > 0.5 * alpha
+    else:
+        assert value == gp.variance(x)[0]
+        np.testing.assert_allclose(d, unrestricted, atol=1e-6)
+
+
+def _on_hemisphere(polar: float, azimuth: float = 0.3, radius: float = 0.1):
+    return radius * np.array(
+        [
+            math.sin(polar) * math.cos(azimuth),
+            math.sin(polar) * math.sin(azimuth),
+            math.cos(polar),
+        ]
+    )
+
+
+@pytest.mark.parametrize("goal_polar_deg, near", [(80.0, True), (20.0, False)])
+def test_normal_finding_drops_the_reversal_guard_near_its_goal(goal_polar_deg, near):
+    """Normal finding (30) turns back freely once a >= 0.5 (near the goal, a
+    turn is right: the maximum is there), and keeps the reversal guard below.
+    At the equator with n_d the GP normal 10 deg away (a ~ 0.98) and 70 deg
+    away (a ~ 0.34): the first tick's step d is eq. (28) by hand; with the
+    previous direction set to -d, the next tick turns back to d near the
+    goal, and keeps -d far from it."""
+    gp = hemisphere_gp()
+    x, alpha = _EQUATOR, 0.04
+    n_d = gp.normal(_on_hemisphere(math.radians(goal_polar_deg)))[0]
+    config = normal_finding_config([n_d], alpha=alpha)
+    strategy, simulator, context = strategy_sim(config, gp, x, in_contact=0.0)
+    simulator.AdvanceTo(0.1)
+    value = strategy.GetOutputPort("acquisition_value").Eval(context)[0]
+    np.testing.assert_allclose(value, n_d @ gp.normal(x)[0], rtol=1e-12)
+    assert (value >= 0.5) == near and (0.9 < value if near else value < 0.45)
+    d = np.array(strategy.GetOutputPort("direction").Eval(context))
+    np.testing.assert_allclose(
+        d,
+        _tangential_step_by_hand(gp, x, alpha, lambda p: n_d @ gp.normal(p)[0]),
+        atol=1e-6,
+    )
+    # The previous direction pointed the other way (the tip overshot).
+    state = context.get_mutable_discrete_state(0)
+    for i in range(3):
+        state.SetAtIndex(i, -d[i])
+    simulator.AdvanceTo(0.3)
+    again = np.array(strategy.GetOutputPort("direction").Eval(context))
+    np.testing.assert_allclose(again, d if near else -d, atol=1e-12)
+    assert strategy.GetOutputPort("goal_index").Eval(context)[0] == 0
+
+
 def _greedy_by_hand(gp, x, alpha):
     """Eq. (28) with finite-difference gradients of the GP mean and variance."""
     g_mean = fd_gradient(lambda p: gp.mean(p)[0], x)
