@@ -856,8 +856,12 @@ def test_global_strategy_falls_back_to_greedy_and_replans_on_its_period():
 _TIP = np.array([0.1 * math.cos(0.3) + 0.02, 0.1 * math.sin(0.3), 0.01])
 
 
-def task_space_sim(has_surface, direction, force, q_rot=(0.1, -0.2, 0.3)):
+def task_space_sim(
+    has_surface, direction, force, q_rot=(0.1, -0.2, 0.3), spec_changes=None
+):
     plant, spec, _ = cylinder_plant(tip=_TIP)
+    if spec_changes:
+        spec = dataclasses.replace(spec, **spec_changes)
     config = ControllerConfig()
     controller = TaskSpaceController(
         plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
@@ -924,6 +928,96 @@ def test_task_space_ik_satisfies_the_tasks(force_fraction, gate):
     a0 = tool_axis_in_world(plant, spec, q)
     a1 = tool_axis_in_world(plant, spec, q_star)
     assert a1 @ n > a0 @ n
+
+
+_LIMIT_D = np.array([0.008, -0.016, -0.028])
+
+
+def _limited_step(spec_changes):
+    """q* - q of the task-space controller with the tip on the GP surface, a
+    full force gate and the robot spec changed as given; and the GP normal."""
+    force = 1.5 * ControllerConfig().gate_force * np.array([0.6, 0.0, 0.8])
+    plant, spec, config, gp, q, q_star, qdot_star, n = task_space_sim(
+        1.0, _LIMIT_D, force, spec_changes=spec_changes
+    )
+    return q_star - q, qdot_star, n, config, spec
+
+
+def _translation_step_by_hand(config, n, limit_row, limit_stiffness, residual):
+    """The position system (18) on the translation joints, by hand: the
+    cylinder's tip moves with them one to one (J = [I 0]) and its rotations
+    do not move it, so the tangent task k P_n, the posture w I and one limit
+    row K e e^T (toward the band, by ``residual``) give
+    (k P + w I + K e e^T) dq = k P d + K residual e."""
+    k, w = config.tangent_stiffness, config.posture_weight
+    P = np.eye(3) - np.outer(n, n)
+    e = np.eye(3)[limit_row]
+    A = k * P + w * np.eye(3) + limit_stiffness * np.outer(e, e)
+    return np.linalg.solve(A, k * P @ _LIMIT_D + limit_stiffness * residual * e)
+
+
+@pytest.mark.parametrize(
+    "changes, row, penetration, sign",
+    [
+        # The tip (z = 0.01 m) 5 mm above z_max: 1.5 cm past the band's edge
+        # (margin 1 cm), pushed down.
+        ({"max_tip_height": 0.005}, 2, 0.015, -1.0),
+        # 5 mm below z_min: 1.5 cm short of the band, pushed up.
+        ({"min_tip_height": 0.015}, 2, 0.015, 1.0),
+        # The x joint 2 cm from its upper limit (margin 5 cm): 3 cm into the
+        # band, pulled back.
+        (
+            {
+                "lower": np.r_[-1.0, np.full(5, -np.inf)],
+                "upper": np.r_[_TIP[0] + 0.02, np.full(5, np.inf)],
+                "joint_limit_weight": 50.0,
+            },
+            0,
+            0.03,
+            -1.0,
+        ),
+    ],
+)
+def test_task_space_enforces_the_height_and_joint_limits(
+    changes, row, penetration, sign
+):
+    """The robot's tip-height and joint-limit tasks act inside the 100 Hz
+    system: q* moves the joint (the tip) by the closed form of the position
+    system with the limit row's stiffness weight (v / margin)^2; the
+    rotations and the velocity command are those without the limit."""
+    free, free_qdot, n, config, spec = _limited_step(None)
+    step, qdot, n_limited, _, spec = _limited_step(changes)
+    np.testing.assert_array_equal(n_limited, n)
+    if row == 2:
+        weight, margin = spec.height_limit_weight, spec.height_limit_margin
+    else:
+        weight, margin = spec.joint_limit_weight, spec.joint_limit_margin
+    stiffness = weight * (penetration / margin) ** 2
+    expected = _translation_step_by_hand(config, n, row, stiffness, sign * penetration)
+    np.testing.assert_allclose(step[:3], expected, atol=1e-12)
+    # Without the limit the same formula with no limit row: the limit moved it.
+    np.testing.assert_allclose(
+        free[:3], _translation_step_by_hand(config, n, row, 0.0, 0.0), atol=1e-12
+    )
+    # The limit row draws the joint toward the band's edge, q + sign v.
+    edge = sign * penetration
+    assert abs(step[row] - edge) < abs(free[row] - edge) - 1e-3
+    np.testing.assert_allclose(step[3:], free[3:], atol=1e-12)
+    np.testing.assert_allclose(qdot, free_qdot, atol=1e-12)
+
+
+def test_task_space_limits_are_inert_inside_their_bands():
+    free, free_qdot, *_ = _limited_step(None)
+    inside = {
+        "min_tip_height": -0.2,
+        "max_tip_height": 0.2,
+        "lower": np.full(6, -2.0),
+        "upper": np.full(6, 2.0),
+        "joint_limit_weight": 50.0,
+    }
+    step, qdot, *_ = _limited_step(inside)
+    np.testing.assert_allclose(step, free, atol=1e-15)
+    np.testing.assert_allclose(qdot, free_qdot, atol=1e-15)
 
 
 def test_task_space_approaches_before_the_first_surface():
