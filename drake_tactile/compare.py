@@ -35,8 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from drake_tactile.probing import run_point_probing
-from drake_tactile.scenario import ObjectConfig, load_scenario, validate_scenario
-from drake_tactile.scene import scenario_object
+from drake_tactile.scenario import (
+    ObjectConfig,
+    load_scenario,
+    scenario_object,
+    validate_scenario,
+)
 
 __all__ = ["LIFT_COST", "PROBING_MARGIN", "PROBING_METRIC_EVALS", "compare"]
 

@@ -22,7 +22,8 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_tactile.robots.registry import get_robot
-from drake_tactile.scene import add_scene, scenario_object
+from drake_tactile.scenario import scenario_object
+from drake_tactile.scene import add_scene
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
 from drake_tactile.systems.monitor import ExplorationMonitor

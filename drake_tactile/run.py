@@ -28,8 +28,12 @@ from pydrake.systems.analysis import Simulator
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
 from drake_tactile.probing import LIFT_COST, PROBING_MARGIN, run_point_probing
-from drake_tactile.scenario import PROBING_STRATEGIES, Scenario, scenario_to_dict
-from drake_tactile.scene import scenario_object
+from drake_tactile.scenario import (
+    PROBING_STRATEGIES,
+    Scenario,
+    scenario_object,
+    scenario_to_dict,
+)
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
 # Surface-error sampling density while running (the final score uses the

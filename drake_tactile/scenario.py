@@ -9,8 +9,10 @@ import dataclasses as dc
 import math
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
+from drake_tactile.objects import GroundTruthObject, make_object
 from drake_tactile.robots.registry import ROBOT_KINDS
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
@@ -292,6 +294,8 @@ def _load_typed(data: str, what: str, defaults: Scenario | None = None) -> Scena
         raise ScenarioError(f"{what}: a section got the plain value {e}") from None
     except (RuntimeError, ValueError, TypeError) as e:
         raise ScenarioError(f"{what}: {_first_line(e)}") from None
+    except Exception as e:  # PyYAML's YAMLError (malformed YAML)
+        raise ScenarioError(f"{what}: malformed YAML: {_first_line(e)}") from None
 
 
 def override_scenario(scenario: Scenario, assignments) -> Scenario:
@@ -328,6 +332,18 @@ def override_scenario(scenario: Scenario, assignments) -> Scenario:
         )
     validate_scenario(merged)
     return merged
+
+
+def scenario_object(scenario: Scenario) -> GroundTruthObject:
+    """The ground-truth object a scenario describes (a mesh path relative to
+    the scenario's ``base_dir``). Raises ValueError / FileNotFoundError."""
+    params = scenario.object.params()
+    if scenario.object.shape == "mesh":
+        path = Path(params.get("path", ""))
+        if not path.is_absolute():
+            path = Path(scenario.base_dir) / path
+        params["path"] = str(path)
+    return make_object(scenario.object.shape, **params)
 
 
 def _check(condition: bool, message: str) -> None:
@@ -415,6 +431,30 @@ def validate_scenario(s: Scenario) -> None:
         for n in s.strategy.desired_normals:
             _finite_vector(n, 3, "strategy.desired_normals entry")
             _check(math.hypot(*n) > 0, "a desired normal must be nonzero")
+    _validate_object(s)
+
+
+def _validate_object(s: Scenario) -> None:
+    """The object can be built, lies in the workspace and not on the start."""
+    try:
+        obj = scenario_object(s)
+    except (ValueError, FileNotFoundError, TypeError) as e:
+        raise ScenarioError(f"bad object: {_first_line(e)}") from None
+    lower, upper = obj.bounds
+    ws_lower = np.asarray(s.gp.workspace_lower, dtype=float)
+    ws_upper = np.asarray(s.gp.workspace_upper, dtype=float)
+    _check(
+        bool(np.all(upper > ws_lower) and np.all(lower < ws_upper)),
+        f"the object (bounds {np.round(lower, 3).tolist()} to "
+        f"{np.round(upper, 3).tolist()}) lies outside the workspace gp.workspace_lower "
+        f"{s.gp.workspace_lower} to gp.workspace_upper {s.gp.workspace_upper}",
+    )
+    start = np.asarray(s.robot.initial_tip_position, dtype=float)
+    _check(
+        float(obj.signed_distance(start)[0]) > 0.0,
+        f"robot.initial_tip_position {s.robot.initial_tip_position} lies inside "
+        "the object",
+    )
 
 
 def scenario_to_dict(s: Scenario) -> dict:

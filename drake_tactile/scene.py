@@ -12,7 +12,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from drake_tactile.objects import GroundTruthObject, make_object
+from drake_tactile.objects import GroundTruthObject
 from drake_tactile.robots.common import make_parser
 
 _CONTACT = """
@@ -22,17 +22,6 @@ _CONTACT = """
           <drake:mu_static>0.3</drake:mu_static>
           <drake:hunt_crossley_dissipation>5.0</drake:hunt_crossley_dissipation>
         </drake:proximity_properties>"""
-
-
-def scenario_object(scenario) -> GroundTruthObject:
-    """The ground-truth object a scenario describes."""
-    params = scenario.object.params()
-    if scenario.object.shape == "mesh":
-        path = Path(params.get("path", ""))
-        if not path.is_absolute():
-            path = Path(scenario.base_dir) / path
-        params["path"] = str(path)
-    return make_object(scenario.object.shape, **params)
 
 
 def _object_sdf(mesh_file: str, rgba: str) -> str:

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from drake_tactile.objects import make_object
-from drake_tactile.scenario import load_scenario, override_scenario
-from drake_tactile.scene import scenario_object
+from drake_tactile.scenario import load_scenario, override_scenario, scenario_object
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -14,8 +14,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.robots import pr2
-from drake_tactile.scenario import load_scenario
-from drake_tactile.scene import scenario_object
+from drake_tactile.scenario import load_scenario, scenario_object
 
 pytestmark = pytest.mark.slow
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drake_tactile import sweep as sweep_module
 from drake_tactile.scenario import ScenarioError, load_scenario
 from drake_tactile.sweep import (
     expand_cases,
@@ -255,30 +256,40 @@ def test_second_invocation_runs_nothing_and_a_killed_case_runs_again(
 
 @pytest.mark.slow
 def test_a_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path):
+    """A case whose run raises (here: its mesh file vanished after the spec
+    was checked) is recorded as failed with a one-line error; the next case
+    still runs and the exit status says a case failed."""
+    mesh = tmp_path / "tube.obj"
+    shutil.copy(ROOT / "models" / "objects" / "bent_tube.obj", mesh)
     spec = _spec(
         tmp_path,
-        """
+        f"""
 name: failing
 scenario: sphere_greedy
 set: ["stop.max_travel=0.05"]
 objects:
-  - {shape: sphere, radius: -0.1}
-  - {shape: sphere, radius: 0.1}
+  - {{shape: mesh, path: {mesh}}}
+  - {{shape: sphere, radius: 0.1}}
 strategies: [random]
 """,
     )
-    result = subprocess.run(
-        [*CLI, "sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1"],
-        capture_output=True,
-        text=True,
+    out = tmp_path / "out"
+    run_sweep(spec, out, workers=1, progress=False)  # both cases run
+    mesh.unlink()
+    (out / "cases" / "tube_random_s0" / "case.json").unlink()  # "killed"
+    sweep_module._run_local(
+        [str(out / "cases" / c) for c in ("tube_random_s0", "sphere_random_s0")],
+        1,
+        sweep_module._Bar(2, enabled=False),
     )
-    assert result.returncode == 1
-    rows = {r["object"]: r for r in _rows(tmp_path / "out" / "summary.csv")}
-    assert rows["sphere1"]["status"] == "failed"
-    assert "sphere radius" in rows["sphere1"]["error"]
-    assert "\n" not in rows["sphere1"]["error"]
-    assert rows["sphere2"]["status"] == "done"
-    assert "## Failed cases" in (tmp_path / "out" / "summary.md").read_text()
+    result = report(out, progress=False)
+    rows = {r["object"]: r for r in result["rows"]}
+    assert result["n_failed"] == 1
+    assert rows["tube"]["status"] == "failed"
+    assert "mesh file not found" in rows["tube"]["error"]
+    assert "\n" not in rows["tube"]["error"]
+    assert rows["sphere"]["status"] == "done"
+    assert "## Failed cases" in (out / "summary.md").read_text()
 
 
 @pytest.mark.slow
