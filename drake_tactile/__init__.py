@@ -3,8 +3,9 @@
 Implements Driess, Englert and Toussaint, "Active Learning with Query Paths
 for Tactile Object Shape Exploration". The math floor (``gpis``, ``surface``,
 ``acquisition``, ``strategies``, ``objects``, ``metrics``, ``control``) has no
-Drake import; ``systems`` adapts it to Drake LeafSystems and ``diagram``
-assembles them around a MultibodyPlant.
+Drake import; ``robots`` holds one module per robot, ``systems`` adapts the
+math to Drake LeafSystems and ``diagram`` assembles them around a
+MultibodyPlant; ``run``, ``compare`` and ``sweep`` run explorations.
 """
 
 __version__ = "0.1.0"

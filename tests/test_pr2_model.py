@@ -1,4 +1,4 @@
-"""The PR2 model (models/pr2/pr2.sdf) and drake_tactile.pr2, on real Drake.
+"""The PR2 model (models/pr2/pr2.sdf) and drake_tactile.robots.pr2, on real Drake.
 
 Numbers checked against the PR2 facts (docs/pr2_model.md).
 """
