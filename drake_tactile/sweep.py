@@ -897,7 +897,16 @@ def _plot_object(label: str, curves_by_group: dict, path: Path) -> None:
             if not np.any(enough):
                 continue
             q1, med, q3 = np.nanpercentile(values[:, enough], [25, 50, 75], axis=0)
-            (line,) = ax.plot(grid[enough], med, label=f"{group} (n={len(curves)})")
+            # Few scored points (point probing): mark the medians.
+            sparse = np.mean([len(c) for c in curves]) < 10
+            (line,) = ax.plot(
+                grid[enough],
+                med,
+                marker="o" if sparse else None,
+                markevery=max(1, int(np.sum(enough)) // 20) if sparse else None,
+                markersize=3,
+                label=f"{group} (n={len(curves)})",
+            )
             ax.fill_between(grid[enough], q1, q3, color=line.get_color(), alpha=0.2)
         if log:
             ax.set_yscale("log")
