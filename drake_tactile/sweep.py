@@ -330,11 +330,9 @@ def expand_cases(
     if Path(base_path).suffix in (".yaml", ".yml"):
         base_path = str((base_dir / base_path).resolve())
     fixed = [*spec.set, *extra_set]
-    base = (
-        override_scenario(load_scenario(base_path), fixed)
-        if fixed
-        else (load_scenario(base_path))
-    )
+    base = load_scenario(base_path)
+    if fixed:
+        base = override_scenario(base, fixed)
     objects = spec.objects or [base.object]
     labels = _object_labels(objects)
     strategies = [_STRATEGY_ALIASES[s] for s in spec.strategies] or [base.strategy.kind]
