@@ -513,7 +513,12 @@ def _run_local(dirs: list[str], workers: int, bar: _Bar) -> None:
 
 
 def _run_ray(dirs: list[str], address: str, workers: int, bar: _Bar) -> None:
-    """Runs the cases as Ray tasks (``address`` "local" starts a local Ray)."""
+    """Runs the cases as Ray tasks (``address`` "local" starts a local Ray).
+
+    Each task reads and writes its case folder, so on a cluster of several
+    machines every node must see the sweep directory at the same path (a
+    shared filesystem).
+    """
     try:
         import ray
     except ImportError:
