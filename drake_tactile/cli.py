@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 DEMO_SCENARIO = "pr2_bowl_greedy"
@@ -258,14 +260,27 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _raise_on_sigterm(signum, frame):
+    # A run catches this like Ctrl-C and writes what it has learned.
+    raise KeyboardInterrupt("SIGTERM")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_on_sigterm)
     try:
         return args.func(args)
-    except KeyboardInterrupt:
-        print("drake-tactile: interrupted", file=sys.stderr)
-        return 130
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
+    except KeyboardInterrupt as e:
+        terminated = str(e) == "SIGTERM"
+        print(
+            f"drake-tactile: {'terminated' if terminated else 'interrupted'} "
+            "(a run writes what it learned so far; a sweep keeps its finished "
+            "cases)",
+            file=sys.stderr,
+        )
+        return 143 if terminated else 130
+    except (ValueError, OSError, RuntimeError) as e:
         if os.environ.get("DRAKE_TACTILE_DEBUG"):
             raise
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses as dc
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -36,6 +37,8 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
+# The tactile data, appended during the run (see _TactileLog).
+TACTILE_LOG = "tactile_log.csv"
 # Surface-error sampling density while running (the final score uses the
 # metrics module's denser default).
 LOOP_SAMPLES_PER_M2 = 3e4
@@ -56,6 +59,36 @@ class Sample:
     contact_force_n: float
     acquisition: float | None = None
     goal_index: int | None = None
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+class _TactileLog:
+    """Appends every new GP observation to a CSV file as the run goes, so
+    that even a killed process leaves what it had learned up to the last GP
+    update (columns x, y, z [m], target (0 surface, 1 free space), t [s])."""
+
+    def __init__(self, path: Path):
+        self._file = open(path, "w")
+        self._file.write("x_m,y_m,z_m,target,time_s\n")
+        self._file.flush()
+        self.rows = 0
+
+    def append(self, gp, time_s: float) -> None:
+        points = np.asarray(gp.points)[self.rows :]
+        values = np.asarray(gp.values)[self.rows :]
+        for p, v in zip(points, values, strict=True):
+            self._file.write(
+                f"{p[0]:.9g},{p[1]:.9g},{p[2]:.9g},{v:g},{time_s:.3f}\n"
+            )
+        self._file.flush()
+        self.rows += len(points)
+
+    def close(self) -> None:
+        self._file.close()
 
 
 def _finite_or_none(value):
@@ -143,69 +176,87 @@ def run(
     last_goal = 0
     finding = scenario.strategy.acquisition == "normal_finding"
     reason = "time budget"
+    # Raised during the loop; re-raised once what was learned is written.
+    pending_error: BaseException | None = None
+    log = _TactileLog(out / TACTILE_LOG)
     k = 0
-    while True:
-        k += 1
-        t_next = k * period + 0.5 * scenario.time_step
-        if t_next > stop.max_sim_time + 1e-9:
-            break
-        start = time.perf_counter()
-        simulator.AdvanceTo(t_next)
-        sim_wall += time.perf_counter() - start
+    try:
+        while True:
+            k += 1
+            t_next = k * period + 0.5 * scenario.time_step
+            if t_next > stop.max_sim_time + 1e-9:
+                break
+            start = time.perf_counter()
+            simulator.AdvanceTo(t_next)
+            sim_wall += time.perf_counter() - start
 
-        u = _finite_or_none(port("uncertainty")[0])
-        version = int(port("surface_version")[0])
-        errors = None
-        if version != last_version:
-            last_version = version
-            mesh = port("surface_mesh")
-            if not mesh.is_empty:
-                start = time.perf_counter()
-                errors = score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
-                metric_wall += time.perf_counter() - start
-        force = port("contact_force")
-        travel = float(port("travel")[0])
-        sample = Sample(
-            time_s=round(float(context.get_time()), 6),
-            travel_m=travel,
-            n_points=int(port("num_points")[0]),
-            uncertainty=u if errors is not None else None,
-            hausdorff_m=_finite_or_none(errors.hausdorff) if errors else None,
-            p95_m=_finite_or_none(errors.p95) if errors else None,
-            mean_distance_m=_finite_or_none(errors.mean) if errors else None,
-            in_contact=bool(port("in_contact")[0] > 0.5),
-            contact_force_n=float(np.linalg.norm(force)),
-            acquisition=_finite_or_none(port("acquisition_value")[0]),
-            goal_index=int(port("goal_index")[0]),
-        )
-        samples.append(sample)
-        mark = (travel, np.array(port("contact_point")), sample.time_s)
-        if not goal_marks and sample.in_contact:
-            goal_marks.append((*mark, None))
-        if sample.goal_index != last_goal:
-            last_goal = sample.goal_index
-            goal_marks.append((*mark, sample.acquisition))
-        bar.update(travel, sample.time_s, sample.n_points, u)
-        if travel >= stop.max_travel:
-            reason = "travel budget"
-            break
-        if u is not None and u < stop.min_uncertainty:
-            reason = "uncertainty threshold"
-            break
-        if finding and sample.goal_index >= len(scenario.strategy.desired_normals):
-            reason = "all normals found"
-            break
+            u = _finite_or_none(port("uncertainty")[0])
+            version = int(port("surface_version")[0])
+            errors = None
+            if version != last_version:
+                last_version = version
+                mesh = port("surface_mesh")
+                if not mesh.is_empty:
+                    start = time.perf_counter()
+                    errors = score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
+                    metric_wall += time.perf_counter() - start
+            force = port("contact_force")
+            travel = float(port("travel")[0])
+            sample = Sample(
+                time_s=round(float(context.get_time()), 6),
+                travel_m=travel,
+                n_points=int(port("num_points")[0]),
+                uncertainty=u if errors is not None else None,
+                hausdorff_m=_finite_or_none(errors.hausdorff) if errors else None,
+                p95_m=_finite_or_none(errors.p95) if errors else None,
+                mean_distance_m=_finite_or_none(errors.mean) if errors else None,
+                in_contact=bool(port("in_contact")[0] > 0.5),
+                contact_force_n=float(np.linalg.norm(force)),
+                acquisition=_finite_or_none(port("acquisition_value")[0]),
+                goal_index=int(port("goal_index")[0]),
+            )
+            samples.append(sample)
+            mark = (travel, np.array(port("contact_point")), sample.time_s)
+            if not goal_marks and sample.in_contact:
+                goal_marks.append((*mark, None))
+            if sample.goal_index != last_goal:
+                last_goal = sample.goal_index
+                goal_marks.append((*mark, sample.acquisition))
+            bar.update(travel, sample.time_s, sample.n_points, u)
+            if sample.n_points > log.rows:
+                log.append(port("gp_model"), sample.time_s)
+            if travel >= stop.max_travel:
+                reason = "travel budget"
+                break
+            if u is not None and u < stop.min_uncertainty:
+                reason = "uncertainty threshold"
+                break
+            if finding and sample.goal_index >= len(scenario.strategy.desired_normals):
+                reason = "all normals found"
+                break
+    except KeyboardInterrupt as e:  # Ctrl-C, or SIGTERM through the CLI
+        pending_error = e
+        reason = "terminated (SIGTERM)" if str(e) == "SIGTERM" else "interrupted"
+    except Exception as e:
+        pending_error = e
+        reason = f"error: {type(e).__name__}: {_first_line(e)}"
+    finally:
+        log.close()
     bar.close()
 
     gp = port("gp_model")
     bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
-    final_mesh = (
-        extract_surface(gp, bounds, scenario.gp.surface_resolution)
-        if port("has_surface")[0] > 0.5
-        else SurfaceMesh.empty()
-    )
-    final_u = uncertainty_measure(final_mesh) if not final_mesh.is_empty else None
-    final_errors = score(final_mesh) if not final_mesh.is_empty else None
+    errors_after: list[str] = []
+    final_mesh, final_u, final_errors = SurfaceMesh.empty(), None, None
+    try:
+        if port("has_surface")[0] > 0.5:
+            final_mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
+        if not final_mesh.is_empty:
+            final_u = uncertainty_measure(final_mesh)
+            final_errors = score(final_mesh)
+    except Exception as e:  # keep what was learned; say what failed
+        errors_after.append(f"final scoring: {type(e).__name__}: {_first_line(e)}")
+        pending_error = pending_error or e
     first_contact = _finite_or_none(port("first_contact_time")[0])
     after = [
         s for s in samples if first_contact is not None and s.time_s >= first_contact
@@ -251,12 +302,17 @@ def run(
         summary["normal_goals"] = _normal_goals(
             scenario, obj, goal_marks, summary["travel_m"]
         )
+    summary["errors"] = errors_after
     record = {
         "scenario": scenario_to_dict(scenario),
         "samples": [dc.asdict(s) for s in samples],
         "summary": summary,
     }
-    _write_outputs(out, record, gp, final_mesh, meshcat)
+    failure = _write_outputs(out, record, gp, final_mesh, meshcat)
+    if pending_error is not None:
+        raise pending_error
+    if failure is not None:
+        raise failure
     return record
 
 
@@ -365,7 +421,9 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
         "samples": samples,
         "summary": summary,
     }
-    _write_outputs(out, record, gp, mesh, None)
+    failure = _write_outputs(out, record, gp, mesh, None)
+    if failure is not None:
+        raise failure
     return record
 
 
@@ -412,21 +470,44 @@ def _normal_goals(scenario, obj, marks, total_travel) -> list[dict]:
     return goals
 
 
-def _write_outputs(out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat) -> None:
-    (out / "run.json").write_text(json.dumps(record, indent=1))
-    np.savez(
-        out / "data.npz",
-        points=np.asarray(gp.points),
-        targets=np.asarray(gp.values),
-    )
-    write_obj(out / "surface.obj", mesh)
-    from drake_tactile.plots import plot_run
+def write_text_atomic(path: Path, text: str) -> None:
+    """Writes ``text`` to ``path`` through a temporary file and a rename, so
+    that ``path`` is never half written."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
-    plot_run(record, out)
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        (out / "meshcat.html").write_text(meshcat.StaticHtml())
+
+def _write_outputs(
+    out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat
+) -> Exception | None:
+    """Writes run.json, data.npz and surface.obj (atomically), then the plots
+    and the Meshcat recording. A failure in those later stages is recorded in
+    run.json's ``summary.errors`` and returned, not raised."""
+    write_text_atomic(out / "run.json", json.dumps(record, indent=1))
+    tmp = out / "data.tmp.npz"
+    np.savez(tmp, points=np.asarray(gp.points), targets=np.asarray(gp.values))
+    os.replace(tmp, out / "data.npz")
+    tmp = out / "surface.tmp.obj"
+    write_obj(tmp, mesh)
+    os.replace(tmp, out / "surface.obj")
+    failure = None
+    try:
+        from drake_tactile.plots import plot_run
+
+        plot_run(record, out)
+        if meshcat is not None:
+            meshcat.StopRecording()
+            meshcat.PublishRecording()
+            write_text_atomic(out / "meshcat.html", meshcat.StaticHtml())
+    except Exception as e:
+        failure = e
+        record["summary"].setdefault("errors", []).append(
+            f"outputs: {type(e).__name__}: {_first_line(e)}"
+        )
+        write_text_atomic(out / "run.json", json.dumps(record, indent=1))
+    return failure
 
 
 def write_obj(path: Path, mesh: SurfaceMesh) -> None:
