@@ -140,7 +140,7 @@ def _sweep(args) -> int:
     if args.report is not None:
         if args.spec is not None:
             raise ValueError("give either a sweep spec or --report DIR, not both")
-        report(args.report)
+        report(args.report, progress=not args.quiet)
         return 0
     if args.spec is None or args.out is None:
         raise ValueError("sweep needs a spec and --out DIR (or --report DIR)")
