@@ -69,10 +69,12 @@ def _apply_overrides(scenario, args):
     return scenario
 
 
-def _start_meshcat():
-    from pydrake.geometry import StartMeshcat
+def start_meshcat(host: str = "localhost"):
+    """Drake's Meshcat server on ``host`` (only this machine by default;
+    Drake's own default listens on every interface)."""
+    from pydrake.geometry import Meshcat, MeshcatParams
 
-    meshcat = StartMeshcat()
+    meshcat = Meshcat(MeshcatParams(host=host))
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
     return meshcat
 
@@ -82,7 +84,7 @@ def _explore(args) -> int:
     from drake_tactile.scenario import load_scenario
 
     scenario = _apply_overrides(load_scenario(args.scenario), args)
-    meshcat = None if args.no_meshcat else _start_meshcat()
+    meshcat = None if args.no_meshcat else start_meshcat(args.meshcat_host)
     out = Path(args.out)
     print(
         f"Exploring '{scenario.name}' ({scenario.strategy.kind}, "
@@ -200,6 +202,13 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--max-travel", type=float, help="travel budget [m]")
         p.add_argument("--sim-time", type=float, help="simulated-time budget [s]")
         p.add_argument("--no-meshcat", action="store_true", help="no visualization")
+        p.add_argument(
+            "--meshcat-host",
+            default="localhost",
+            metavar="HOST",
+            help="address Meshcat listens on (default localhost; '*' for every "
+            "interface)",
+        )
         p.add_argument(
             "--wait",
             action="store_true",

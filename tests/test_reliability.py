@@ -129,3 +129,28 @@ def test_a_failing_plot_stage_keeps_the_results(tmp_path):
     assert any(e.startswith("outputs:") for e in record["summary"]["errors"])
     assert len(np.load(out / "data.npz")["points"]) == record["summary"]["n_points"]
     assert not list(out.glob("*.tmp*"))
+
+
+def _listening_addresses(port):
+    """Local IPv4/IPv6 addresses listening on ``port`` (from /proc/net)."""
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if state == "0A" and int(hex_port, 16) == port:  # LISTEN
+                found.append(address)
+    return found
+
+
+def test_meshcat_listens_on_localhost_only_unless_asked():
+    from drake_tactile.cli import start_meshcat
+
+    meshcat = start_meshcat()
+    assert _listening_addresses(meshcat.port()) == ["0100007F"]  # 127.0.0.1
+    anywhere = start_meshcat("*")
+    assert set(_listening_addresses(anywhere.port())) & {"00000000", "0" * 32}
