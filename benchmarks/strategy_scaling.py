@@ -1,0 +1,130 @@
+"""Benchmark: the strategies past 2000 tactile points (issue: speed).
+
+Run on one core:
+  OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/strategy_scaling.py
+
+A GP of N points explored on the paper's 50 x 50 x 25 cm box (surface
+points, and free-space points 3 cm off the surface, two to one), in the
+box scenario's workspace. Measures, median over repeats:
+  * one global replan at N = 2000, 5000, 10000, exactly what the
+    ExplorationStrategy system does every replan period: the planning
+    surface (marching cubes at plan_resolution, no variance), the
+    acquisition (9) on its vertices, the mesh graph, Dijkstra and the
+    receding-horizon cut (29); split into its parts;
+  * one greedy step query at N = 5000 (the GP normal, the variance
+    gradient and the projection of (28)), the 100 Hz system's per-tick work.
+
+The paper reports that its global strategy slows down past 2000 points;
+this measures where ours stands. Times are absolute (no baseline ratio:
+there is no second implementation to pair with); run it alone on the
+machine. The last line reads
+  ``global replan at N=5000: <t> s (surface <a> s, plan <b> s)  greedy step
+  at N=5000: <c> ms`` (on one line).
+"""
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from drake_tactile.acquisition import make_acquisition  # noqa: E402
+from drake_tactile.gpis import GPImplicitSurface  # noqa: E402
+from drake_tactile.objects import Box  # noqa: E402
+from drake_tactile.strategies import GlobalStrategy, GreedyStrategy  # noqa: E402
+from drake_tactile.surface import extract_surface  # noqa: E402
+
+# The box scenario's workspace and the global strategy's defaults.
+WORKSPACE = np.array([[-0.45, -0.45, -0.3], [0.45, 0.45, 0.3]])
+PLAN_RESOLUTION = 0.03
+HORIZON = 0.10
+
+
+def explored_gp(n: int, seed: int = 0) -> GPImplicitSurface:
+    """A GP of n points on and just off the paper's box."""
+    rng = np.random.default_rng(seed)
+    box = Box(size=(0.5, 0.5, 0.25))
+    n_surface = (2 * n) // 3
+    surface = box.sample_surface(n_surface, rng)
+    offset = box.sample_surface(n - n_surface, rng)
+    # Move each free point 3 cm out, away from the box's centre.
+    centre_dir = offset / np.linalg.norm(offset, axis=1, keepdims=True)
+    free = offset + 0.03 * centre_dir
+    gp = GPImplicitSurface(length_scale=0.2, noise_std=0.3)
+    gp.add(
+        np.vstack([surface, free]),
+        np.concatenate([np.zeros(n_surface), np.ones(n - n_surface)]),
+    )
+    return gp
+
+
+def timed(fn, repeats: int):
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 10000])
+    args = parser.parse_args()
+    acquisition = make_acquisition("variance")
+    planner = GlobalStrategy(acquisition, horizon=HORIZON)
+    x0 = np.array([0.0, -0.27, 0.0])  # on the box's -y face, 2 cm out
+    results = {}
+    for n in args.sizes:
+        gp = explored_gp(n)
+
+        def surface(gp=gp):
+            return extract_surface(gp, WORKSPACE, PLAN_RESOLUTION, with_variance=False)
+
+        t_surface, mesh = timed(surface, args.repeats)
+
+        def plan(gp=gp, mesh=mesh):
+            return planner.receding_horizon(planner.plan(gp, mesh, x0))
+
+        t_plan, path = timed(plan, args.repeats)
+        results[n] = (t_surface, t_plan)
+        print(
+            f"N={n:6d}: replan {t_surface + t_plan:7.3f} s = surface "
+            f"{t_surface:.3f} s ({len(mesh.vertices)} vertices) + acquisition, "
+            f"graph, Dijkstra, cut {t_plan:.3f} s (path {len(path)} points)",
+            flush=True,
+        )
+    greedy = GreedyStrategy(acquisition, alpha=0.04)
+    n_greedy = 5000
+    gp = explored_gp(n_greedy)
+    rng = np.random.default_rng(1)
+    points = Box(size=(0.5, 0.5, 0.25)).sample_surface(50, rng) * 1.05
+    # Warm-up, then the median over many single-point queries.
+    greedy.step(gp, points[0])
+    times = []
+    for p in points:
+        start = time.perf_counter()
+        greedy.step(gp, p)
+        times.append(time.perf_counter() - start)
+    t_greedy = statistics.median(times)
+    print(f"greedy step at N={n_greedy}: {1e3 * t_greedy:.2f} ms (median of 50)")
+    if 5000 in results:
+        t_surface, t_plan = results[5000]
+        print(
+            f"global replan at N=5000: {t_surface + t_plan:.3f} s (surface "
+            f"{t_surface:.3f} s, plan {t_plan:.3f} s)  greedy step at "
+            f"N={n_greedy}: {1e3 * t_greedy:.2f} ms"
+        )
+
+
+if __name__ == "__main__":
+    main()
