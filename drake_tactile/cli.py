@@ -13,6 +13,10 @@ Commands:
       Many explorations (objects x placements x sizes x seeds x strategies x
       overrides) on local processes or Ray; resumable; writes DIR/summary.csv,
       DIR/summary.md and figures. `sweep --report DIR` rebuilds the report.
+  drake-tactile diagram --scenario NAME|FILE --out diagram.svg
+      The system diagram (Drake's Graphviz output, rates in the labels);
+      writes the .dot file too, and the .svg/.png when Graphviz's `dot` is
+      installed.
   drake-tactile scenarios
       List the shipped scenarios.
 
@@ -157,6 +161,37 @@ def _sweep(args) -> int:
     return 0 if summary["n_failed"] == 0 else 1
 
 
+def _diagram(args) -> int:
+    import shutil
+    import subprocess
+
+    from drake_tactile.diagram import build_exploration_diagram, graphviz_with_rates
+    from drake_tactile.scenario import load_scenario
+
+    out = Path(args.out)
+    fmt = out.suffix.lstrip(".").lower() or "svg"
+    if fmt not in ("svg", "png", "pdf", "dot"):
+        raise ValueError(f"--out must end in .svg, .png, .pdf or .dot, got {out}")
+    scenario = _apply_overrides(load_scenario(args.scenario), args)
+    diagram = build_exploration_diagram(scenario)
+    dot_path = out.with_suffix(".dot")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    dot_path.write_text(graphviz_with_rates(diagram, scenario, args.depth))
+    if fmt == "dot":
+        print(f"Wrote {dot_path}")
+        return 0
+    dot = shutil.which("dot")
+    if dot is None:
+        print(
+            f"Wrote {dot_path}; Graphviz's `dot` is not installed (Debian: apt "
+            f"install graphviz), render it with: dot -T{fmt} {dot_path} -o {out}"
+        )
+        return 0
+    subprocess.run([dot, f"-T{fmt}", str(dot_path), "-o", str(out)], check=True)
+    print(f"Wrote {out} and {dot_path}")
+    return 0
+
+
 def _scenarios(args) -> int:
     from drake_tactile.scenario import scenario_names
 
@@ -263,6 +298,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
     sweep.set_defaults(func=_sweep)
+
+    diagram = sub.add_parser("diagram", help="draw the system diagram (Graphviz)")
+    add_run_flags(diagram)
+    diagram.set_defaults(out="diagram.svg", func=_diagram)
+    diagram.add_argument(
+        "--depth", type=int, default=1, help="how many levels of subsystems to draw"
+    )
 
     scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
     scenarios.set_defaults(func=_scenarios)

@@ -22,7 +22,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_tactile.robots.registry import get_robot
-from drake_tactile.scenario import scenario_object
+from drake_tactile.scenario import Scenario, scenario_object
 from drake_tactile.scene import add_scene
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
@@ -179,3 +179,38 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     diagram = builder.Build()
     diagram.set_name("drake_tactile_exploration")
     return diagram
+
+
+def _hz(period: float) -> str:
+    rate = 1.0 / period
+    return f"{rate / 1000:g} kHz" if rate >= 1000 else f"{rate:g} Hz"
+
+
+def system_rates(scenario: Scenario) -> dict[str, str]:
+    """How often each of the builder's systems runs, for labels: the plant's
+    step and the periods the builder gives the systems (name -> text)."""
+    step = _hz(scenario.time_step)
+    gp = scenario.gp
+    strategy = _hz(gp.update_period)
+    if scenario.strategy.kind == "global":
+        strategy += f", replans every {scenario.strategy.replan_period:g} s"
+    return {
+        "plant": f"{step} (discrete, time step {1e3 * scenario.time_step:g} ms)",
+        "tactile_sensor": f"{step} (an output of the plant state)",
+        "tactile_sensor_accelerometer": f"{step} (an output of the plant state)",
+        "gp_estimator": f"{_hz(gp.update_period)}, surface every "
+        f"{gp.surface_period:g} s",
+        "strategy": strategy,
+        "task_space_controller": _hz(scenario.controller.period),
+        "joint_controller": f"{step} (torque: an output of the plant state)",
+        "monitor": step,
+    }
+
+
+def graphviz_with_rates(diagram, scenario: Scenario, max_depth: int = 1) -> str:
+    """Drake's Graphviz text of the diagram with each system's rate added
+    under its name (see :func:`system_rates`)."""
+    text = diagram.GetGraphvizString(max_depth=max_depth)
+    for name, rate in system_rates(scenario).items():
+        text = text.replace(f"name={name}\n", f"name={name}<BR/><I>{rate}</I>\n")
+    return text
