@@ -37,6 +37,8 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
+# The Meshcat button that ends a run cleanly.
+STOP_BUTTON = "Stop"
 # The tactile data, appended during the run (see _TactileLog).
 TACTILE_LOG = "tactile_log.csv"
 # Surface-error sampling density while running (the final score uses the
@@ -161,6 +163,8 @@ def run(
         centre, size = 0.5 * (lower + upper), float(np.max(upper - lower))
         meshcat.SetCameraPose(centre + size * np.array([0.55, -0.8, 0.55]), centre)
         meshcat.StartRecording(set_visualizations_while_recording=True)
+        # Ends the run as the travel budget would (checked every GP tick).
+        meshcat.AddButton(STOP_BUTTON)
     simulator.Initialize()
 
     period = scenario.gp.update_period
@@ -234,6 +238,9 @@ def run(
             if finding and sample.goal_index >= len(scenario.strategy.desired_normals):
                 reason = "all normals found"
                 break
+            if meshcat is not None and meshcat.GetButtonClicks(STOP_BUTTON) > 0:
+                reason = "stopped by user"
+                break
     except KeyboardInterrupt as e:  # Ctrl-C, or SIGTERM through the CLI
         pending_error = e
         reason = "terminated (SIGTERM)" if str(e) == "SIGTERM" else "interrupted"
@@ -242,6 +249,8 @@ def run(
         reason = f"error: {type(e).__name__}: {_first_line(e)}"
     finally:
         log.close()
+        if meshcat is not None:
+            meshcat.DeleteButton(STOP_BUTTON)
     bar.close()
 
     gp = port("gp_model")
