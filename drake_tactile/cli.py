@@ -54,16 +54,18 @@ def _apply_overrides(scenario, args):
     if args.sim_time is not None:
         scenario.stop.max_sim_time = args.sim_time
     if args.object is not None:
-        position = list(scenario.object.position)
+        # The new object takes the scenario's placement (position and yaw).
+        placement = {
+            "position": list(scenario.object.position),
+            "yaw": scenario.object.yaw,
+        }
         if args.object in _SHAPES:
-            scenario.object = ObjectConfig(shape=args.object, position=position)
+            scenario.object = ObjectConfig(shape=args.object, **placement)
         elif Path(args.object).suffix.lower() in (".obj", ".stl"):
             path = Path(args.object).resolve()
             if not path.exists():
                 raise FileNotFoundError(f"mesh file not found: {args.object}")
-            scenario.object = ObjectConfig(
-                shape="mesh", position=position, path=str(path)
-            )
+            scenario.object = ObjectConfig(shape="mesh", path=str(path), **placement)
         else:
             raise ValueError(
                 f"unknown object '{args.object}'; use one of {', '.join(_SHAPES)} "

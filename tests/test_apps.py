@@ -3,6 +3,7 @@
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -477,3 +478,25 @@ def test_demo_runs_the_pr2_bowl_flagship(tmp_path):
     assert record["scenario"]["robot"]["kind"] == "pr2"
     assert record["summary"]["stop_reason"] == "time budget"
     assert str(out.resolve()) in proc.stdout
+
+
+def test_gp_estimator_in_your_own_diagram_app():
+    """apps/gp_in_your_diagram.py as a user runs it: one tactile point per
+    0.2 s tick over its 12 s (t = 0 included), and a learned surface that
+    lies on the scripted 10 cm sphere where it was touched."""
+    app = ROOT / "apps" / "gp_in_your_diagram.py"
+    result = subprocess.run(
+        [sys.executable, str(app)], capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stderr
+    text = result.stdout
+    assert f"tactile points: {round(12.0 / 0.2) + 1}" in text
+    u = float(re.search(r"uncertainty U \(8\): ([0-9.]+)", text).group(1))
+    median, worst = map(
+        float, re.search(r"median ([0-9.]+) cm, max ([0-9.]+) cm", text).groups()
+    )
+    n_near = int(re.search(r"touches: (\d+) vertices", text).group(1))
+    assert n_near > 100
+    # Measured: U 0.11, median 0.05 cm, max 0.39 cm.
+    assert 0.0 < u < 0.3
+    assert median < 0.2 and worst < 1.0
