@@ -8,6 +8,8 @@ budget, the time budget or the uncertainty threshold, then write
 - ``run.json``: the scenario, one sample per GP update, and a summary;
 - ``surface.obj``: the final learned surface;
 - ``data.npz``: the tactile points and their targets;
+- ``surface.png``: the final learned surface in variance colours beside the
+  true object, from two viewpoints;
 - ``uncertainty.png`` and ``hausdorff.png``: U and the surface error against
   travel length (the paper's Fig. 3e/f);
 - ``meshcat.html``: the Meshcat recording, when visualizing.
@@ -37,6 +39,8 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
+# Chordal tolerance of the true object's mesh in surface.png [m].
+SURFACE_PNG_CHORD = 3e-3
 # The Meshcat button that ends a run cleanly.
 STOP_BUTTON = "Stop"
 # The tactile data, appended during the run (see _TactileLog).
@@ -317,7 +321,7 @@ def run(
         "samples": [dc.asdict(s) for s in samples],
         "summary": summary,
     }
-    failure = _write_outputs(out, record, gp, final_mesh, meshcat)
+    failure = _write_outputs(out, record, gp, final_mesh, meshcat, obj)
     if pending_error is not None:
         raise pending_error
     if failure is not None:
@@ -430,7 +434,7 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
         "samples": samples,
         "summary": summary,
     }
-    failure = _write_outputs(out, record, gp, mesh, None)
+    failure = _write_outputs(out, record, gp, mesh, None, obj)
     if failure is not None:
         raise failure
     return record
@@ -489,10 +493,11 @@ def write_text_atomic(path: Path, text: str) -> None:
 
 
 def _write_outputs(
-    out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat
+    out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat, obj
 ) -> Exception | None:
     """Writes run.json, data.npz and surface.obj (atomically), then the plots
-    and the Meshcat recording. A failure in those later stages is recorded in
+    (surface.png: the learned surface beside the true object ``obj``) and the
+    Meshcat recording. A failure in those later stages is recorded in
     run.json's ``summary.errors`` and returned, not raised."""
     write_text_atomic(out / "run.json", json.dumps(record, indent=1))
     tmp = out / "data.tmp.npz"
@@ -503,9 +508,16 @@ def _write_outputs(
     os.replace(tmp, out / "surface.obj")
     failure = None
     try:
-        from drake_tactile.plots import plot_run
+        from drake_tactile.plots import plot_run, plot_surface
 
         plot_run(record, out)
+        plot_surface(
+            mesh,
+            *obj.triangle_mesh(SURFACE_PNG_CHORD),
+            1.0 / gp.length_scale,
+            out / "surface.png",
+            title=record["scenario"]["name"],
+        )
         if meshcat is not None:
             meshcat.StopRecording()
             meshcat.PublishRecording()

@@ -147,9 +147,21 @@ def test_run_writes_surface_data_and_plots(first_run):
     assert points.shape == (record["summary"]["n_points"], 3)
     assert targets.shape == (len(points),)
     assert set(np.unique(targets)) <= {0.0, 1.0} and np.any(targets == 0.0)
-    for name in ("uncertainty.png", "hausdorff.png"):
+    for name in ("uncertainty.png", "hausdorff.png", "surface.png"):
         assert (out / name).read_bytes().startswith(b"\x89PNG")
     assert not (out / "meshcat.html").exists()
+    # surface.png: the learned surface in variance colours (red and blue
+    # through purple, green low) above the grey true object.
+    from matplotlib import image
+
+    pixels = image.imread(out / "surface.png")[..., :3]
+    top, bottom = np.split(pixels[: 2 * (len(pixels) // 2)], 2)
+    r, g, b = (top[..., i] for i in range(3))
+    assert np.sum((r > g + 0.1) & (b > g + 0.1)) > 1000
+    r, g, b = (bottom[..., i] for i in range(3))
+    grey = (np.abs(r - g) < 0.03) & (np.abs(b - g) < 0.05) & (g < 0.8) & (g > 0.2)
+    assert np.sum(grey) > 1000
+    assert np.sum((r > g + 0.1) & (b > g + 0.1)) < 50
 
 
 def test_same_seed_gives_identical_samples(first_run, tmp_path):
