@@ -86,18 +86,37 @@ def start_meshcat(host: str = "localhost"):
 
 
 def _explore(args) -> int:
-    from drake_tactile.run import run
+    from drake_tactile.run import load_resume, run
     from drake_tactile.scenario import load_scenario
 
-    scenario = _apply_overrides(load_scenario(args.scenario), args)
+    resume = None
+    if getattr(args, "resume", None):
+        if args.scenario is not None:
+            raise ValueError("--resume DIR takes the scenario from DIR; no --scenario")
+        scenario, resume = load_resume(args.resume)
+        scenario = _apply_overrides(scenario, args)
+        out = Path(args.resume)
+    elif args.scenario is None:
+        raise ValueError("explore needs --scenario NAME|FILE (or --resume DIR)")
+    else:
+        scenario = _apply_overrides(load_scenario(args.scenario), args)
+        out = Path(args.out)
     meshcat = None if args.no_meshcat else start_meshcat(args.meshcat_host)
-    out = Path(args.out)
     print(
         f"Exploring '{scenario.name}' ({scenario.strategy.kind}, "
         f"{scenario.object.shape}); results go to {out.resolve()}",
         flush=True,
     )
-    record = run(scenario, out, meshcat=meshcat, progress=not args.quiet)
+    if resume is not None:
+        print(
+            f"Resuming at {resume.travel_m:.2f} m of travel, "
+            f"t = {resume.time_s:.1f} s, {len(resume.points)} tactile points"
+            + ("" if resume.robot_state is not None else " (robot from its start)"),
+            flush=True,
+        )
+    record = run(
+        scenario, out, meshcat=meshcat, progress=not args.quiet, resume=resume
+    )
     s = record["summary"]
 
     def fmt(value, spec, unit="", scale=1.0):
@@ -174,6 +193,8 @@ def _diagram(args) -> int:
     fmt = out.suffix.lstrip(".").lower() or "svg"
     if fmt not in ("svg", "png", "pdf", "dot"):
         raise ValueError(f"--out must end in .svg, .png, .pdf or .dot, got {out}")
+    if args.scenario is None:
+        raise ValueError("diagram needs --scenario NAME|FILE")
     scenario = _apply_overrides(load_scenario(args.scenario), args)
     diagram = build_exploration_diagram(scenario)
     dot_path = out.with_suffix(".dot")
@@ -214,7 +235,6 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--scenario",
             default=default_scenario,
-            required=default_scenario is None,
             help="shipped scenario name, YAML file, or YAML string",
         )
         p.add_argument(
@@ -255,6 +275,12 @@ def _parser() -> argparse.ArgumentParser:
 
     explore = sub.add_parser("explore", help="run one exploration scenario")
     add_run_flags(explore)
+    explore.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the interrupted run in DIR (its scenario; flags such as "
+        "--max-travel still apply)",
+    )
     explore.set_defaults(func=_explore)
 
     demo = sub.add_parser("demo", help="the flagship demo, with Meshcat")

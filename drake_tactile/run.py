@@ -43,8 +43,11 @@ from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_meas
 SURFACE_PNG_CHORD = 3e-3
 # The Meshcat button that ends a run cleanly.
 STOP_BUTTON = "Stop"
-# The tactile data, appended during the run (see _TactileLog).
+# The tactile data and the samples, appended during the run (_TactileLog).
 TACTILE_LOG = "tactile_log.csv"
+SAMPLES_LOG = "samples.jsonl"
+# The scenario as run, written when a run starts (what --resume reads).
+SCENARIO_FILE = "scenario.yaml"
 # Surface-error sampling density while running (the final score uses the
 # metrics module's denser default).
 LOOP_SAMPLES_PER_M2 = 3e4
@@ -73,28 +76,68 @@ def _first_line(e: BaseException) -> str:
 
 
 class _TactileLog:
-    """Appends every new GP observation to a CSV file as the run goes, so
-    that even a killed process leaves what it had learned up to the last GP
-    update (columns x, y, z [m], target (0 surface, 1 free space), t [s])."""
+    """Appends every new GP observation to ``tactile_log.csv`` (columns x,
+    y, z [m], target (0 surface, 1 free space), t [s]) and every sample to
+    ``samples.jsonl`` as the run goes, flushed each GP tick, so that even a
+    killed process leaves what it had learned up to the last tick. A resumed
+    run starts both files from what it resumes."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, samples_path: Path, resume: Resume | None):
         self._file = open(path, "w")
         self._file.write("x_m,y_m,z_m,target,time_s\n")
-        self._file.flush()
+        self._samples = open(samples_path, "w")
         self.rows = 0
+        if resume is not None:
+            self._write_rows(resume.points, resume.values, resume.time_s)
+            for sample in resume.samples:
+                self._samples.write(json.dumps(sample) + "\n")
+        self._file.flush()
+        self._samples.flush()
 
-    def append(self, gp, time_s: float) -> None:
-        points = np.asarray(gp.points)[self.rows :]
-        values = np.asarray(gp.values)[self.rows :]
+    def _write_rows(self, points, values, time_s: float) -> None:
         for p, v in zip(points, values, strict=True):
             self._file.write(
                 f"{p[0]:.9g},{p[1]:.9g},{p[2]:.9g},{v:g},{time_s:.3f}\n"
             )
-        self._file.flush()
         self.rows += len(points)
+
+    def record(self, sample: Sample, gp) -> None:
+        """The sample, and the model's observations not yet written."""
+        if sample.n_points > self.rows:
+            self._write_rows(
+                np.asarray(gp.points)[self.rows :],
+                np.asarray(gp.values)[self.rows :],
+                sample.time_s,
+            )
+            self._file.flush()
+        self._samples.write(json.dumps(dc.asdict(sample)) + "\n")
+        self._samples.flush()
 
     def close(self) -> None:
         self._file.close()
+        self._samples.close()
+
+
+def _continue_from(diagram, context, resume: Resume) -> None:
+    """Sets a new run's context to go on from ``resume``: the GP's
+    observations, the monitor's travel and peak force, the robot's state."""
+    estimator = diagram.GetSubsystemByName("gp_estimator")
+    estimator.set_observations(
+        estimator.GetMyMutableContextFromRoot(context), resume.points, resume.values
+    )
+    monitor = diagram.GetSubsystemByName("monitor")
+    first = resume.first_contact_time_s
+    monitor.set_progress(
+        monitor.GetMyMutableContextFromRoot(context),
+        travel=resume.travel_m,
+        max_contact_force=resume.max_contact_force_n,
+        first_contact_time=np.nan if first is None else first - resume.time_s,
+    )
+    if resume.robot_state is not None:
+        plant = diagram.GetSubsystemByName("plant")
+        plant.SetPositionsAndVelocities(
+            plant.GetMyMutableContextFromRoot(context), resume.robot_state
+        )
 
 
 def _finite_or_none(value):
@@ -127,14 +170,109 @@ class _Progress:
         self._bar.close()
 
 
+@dc.dataclass
+class Resume:
+    """What an interrupted run left in its folder (:func:`load_resume`)."""
+
+    # The GP's observations in order: (k, 3) points, (k,) targets.
+    points: np.ndarray
+    values: np.ndarray
+    # run.json's (or samples.jsonl's) samples so far, as dicts.
+    samples: list[dict]
+    # The plant's state when the run stopped, or None (a killed run).
+    robot_state: np.ndarray | None
+    # Simulated time already run [s], travel [m], peak force [N].
+    time_s: float
+    travel_m: float
+    max_contact_force_n: float
+    # Time of the first contact [s] (in the run's clock), or None.
+    first_contact_time_s: float | None
+
+
+def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
+    """The scenario and the state of the run in ``out_dir``, to go on with.
+
+    Reads ``scenario.yaml`` (written when a run starts), then ``data.npz``
+    and ``run.json`` when the run ended by itself, by Ctrl-C, SIGTERM or the
+    Stop button (they hold the robot's last state too), else
+    ``tactile_log.csv`` and ``samples.jsonl`` (a killed run: the robot
+    restarts from its start pose, the model and the travel go on). Raises
+    ValueError (FileNotFoundError) naming what is missing.
+    """
+    from drake_tactile.scenario import load_scenario
+
+    out = Path(out_dir)
+    if not (out / SCENARIO_FILE).exists():
+        raise FileNotFoundError(f"nothing to resume in {out}: no {SCENARIO_FILE}")
+    scenario = load_scenario(out / SCENARIO_FILE)
+    if scenario.strategy.kind in PROBING_STRATEGIES:
+        raise ValueError("point-probing runs cannot be resumed; run them again")
+    if scenario.strategy.acquisition == "normal_finding":
+        raise ValueError("normal-finding runs cannot be resumed (the goal order)")
+    robot_state = None
+    if (out / "run.json").exists() and (out / "data.npz").exists():
+        record = json.loads((out / "run.json").read_text())
+        samples, summary = record["samples"], record["summary"]
+        with np.load(out / "data.npz") as data:
+            points, values = data["points"], data["targets"]
+            if "robot_state" in data:
+                robot_state = data["robot_state"]
+        first_contact = summary.get("first_contact_time_s")
+        max_force = summary.get("max_contact_force_n") or 0.0
+    else:
+        samples = []
+        if (out / SAMPLES_LOG).exists():
+            for line in (out / SAMPLES_LOG).read_text().splitlines():
+                try:
+                    samples.append(json.loads(line))
+                except ValueError:  # a line cut by the kill
+                    break
+        rows = np.zeros((0, 4))
+        if (out / TACTILE_LOG).exists():
+            text = (out / TACTILE_LOG).read_text().splitlines()[1:]
+            rows = np.array(
+                [[float(v) for v in line.split(",")[:4]] for line in text
+                 if line.count(",") == 4],
+                dtype=float,
+            ).reshape(-1, 4)
+        # Keep the observations the last complete sample had.
+        n = samples[-1]["n_points"] if samples else len(rows)
+        points, values = rows[:n, :3], rows[:n, 3]
+        contacts = [x["time_s"] for x in samples if x["in_contact"]]
+        first_contact = contacts[0] if contacts else None
+        max_force = max((x["contact_force_n"] for x in samples), default=0.0)
+    if len(points) == 0:
+        raise ValueError(f"nothing to resume in {out}: no tactile data")
+    last = samples[-1] if samples else {"time_s": 0.0, "travel_m": 0.0}
+    return scenario, Resume(
+        points=np.asarray(points, dtype=float),
+        values=np.asarray(values, dtype=float),
+        samples=samples,
+        robot_state=None if robot_state is None else np.asarray(robot_state),
+        time_s=float(last["time_s"]),
+        travel_m=float(last["travel_m"]),
+        max_contact_force_n=float(max_force),
+        first_contact_time_s=first_contact,
+    )
+
+
 def run(
     scenario: Scenario,
     out_dir: str | Path,
     *,
     meshcat=None,
     progress: bool = True,
+    resume: Resume | None = None,
 ) -> dict:
     """Runs one exploration and writes its results to ``out_dir``.
+
+    With ``resume`` (:func:`load_resume`) it goes on from an interrupted
+    run: the GP starts from its observations, the robot from its last state
+    (when saved; else from the start pose), the travel, the samples and the
+    simulated time continue, and the stop budgets count from the start of
+    the first run. The controllers' own states (the IK's held reference,
+    the limit-force integral, the strategy's last direction) start afresh,
+    so a resumed run is close to, not identical with, an uninterrupted one.
 
     Returns the dict written to ``run.json``.
     """
@@ -142,10 +280,16 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     if scenario.strategy.kind in PROBING_STRATEGIES:
         return _run_probing(scenario, out)
+    from pydrake.common.yaml import yaml_dump_typed
+
+    write_text_atomic(out / SCENARIO_FILE, yaml_dump_typed(scenario))
     obj = scenario_object(scenario)
     diagram = build_exploration_diagram(scenario, meshcat, scene_dir=out / "scene")
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
+    t0 = 0.0 if resume is None else resume.time_s
+    if resume is not None:
+        _continue_from(diagram, context, resume)
 
     def port(name):
         return diagram.GetOutputPort(name).Eval(context)
@@ -173,7 +317,9 @@ def run(
 
     period = scenario.gp.update_period
     stop = scenario.stop
-    samples: list[Sample] = []
+    samples: list[Sample] = (
+        [] if resume is None else [Sample(**x) for x in resume.samples]
+    )
     bar = _Progress(progress, stop.max_travel)
     sim_wall = 0.0
     metric_wall = 0.0
@@ -186,13 +332,13 @@ def run(
     reason = "time budget"
     # Raised during the loop; re-raised once what was learned is written.
     pending_error: BaseException | None = None
-    log = _TactileLog(out / TACTILE_LOG)
+    log = _TactileLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
     k = 0
     try:
         while True:
             k += 1
             t_next = k * period + 0.5 * scenario.time_step
-            if t_next > stop.max_sim_time + 1e-9:
+            if t0 + t_next > stop.max_sim_time + 1e-9:
                 break
             start = time.perf_counter()
             simulator.AdvanceTo(t_next)
@@ -211,7 +357,7 @@ def run(
             force = port("contact_force")
             travel = float(port("travel")[0])
             sample = Sample(
-                time_s=round(float(context.get_time()), 6),
+                time_s=round(t0 + float(context.get_time()), 6),
                 travel_m=travel,
                 n_points=int(port("num_points")[0]),
                 uncertainty=u if errors is not None else None,
@@ -231,8 +377,7 @@ def run(
                 last_goal = sample.goal_index
                 goal_marks.append((*mark, sample.acquisition))
             bar.update(travel, sample.time_s, sample.n_points, u)
-            if sample.n_points > log.rows:
-                log.append(port("gp_model"), sample.time_s)
+            log.record(sample, port("gp_model"))
             if travel >= stop.max_travel:
                 reason = "travel budget"
                 break
@@ -270,14 +415,14 @@ def run(
     except Exception as e:  # keep what was learned; say what failed
         errors_after.append(f"final scoring: {type(e).__name__}: {_first_line(e)}")
         pending_error = pending_error or e
-    first_contact = _finite_or_none(port("first_contact_time")[0])
+    first_contact = _finite_or_none(t0 + port("first_contact_time")[0])
     after = [
         s for s in samples if first_contact is not None and s.time_s >= first_contact
     ]
     summary = {
         "stop_reason": reason,
         "travel_m": samples[-1].travel_m if samples else 0.0,
-        "sim_time_s": float(context.get_time()),
+        "sim_time_s": t0 + float(context.get_time()),
         "n_points": int(gp.num_points),
         "n_surface_points": int(np.sum(np.asarray(gp.values) == 0.0)),
         "final_uncertainty": None if final_u is None else _finite_or_none(final_u),
@@ -321,7 +466,13 @@ def run(
         "samples": [dc.asdict(s) for s in samples],
         "summary": summary,
     }
-    failure = _write_outputs(out, record, gp, final_mesh, meshcat, obj)
+    try:
+        robot_state = np.array(port("robot_state"))
+    except Exception:  # a broken simulation: the model is kept, not the robot
+        robot_state = None
+    failure = _write_outputs(
+        out, record, gp, final_mesh, meshcat, obj, robot_state
+    )
     if pending_error is not None:
         raise pending_error
     if failure is not None:
@@ -493,7 +644,7 @@ def write_text_atomic(path: Path, text: str) -> None:
 
 
 def _write_outputs(
-    out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat, obj
+    out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat, obj, robot_state=None
 ) -> Exception | None:
     """Writes run.json, data.npz and surface.obj (atomically), then the plots
     (surface.png: the learned surface beside the true object ``obj``) and the
@@ -501,7 +652,10 @@ def _write_outputs(
     run.json's ``summary.errors`` and returned, not raised."""
     write_text_atomic(out / "run.json", json.dumps(record, indent=1))
     tmp = out / "data.tmp.npz"
-    np.savez(tmp, points=np.asarray(gp.points), targets=np.asarray(gp.values))
+    arrays = {"points": np.asarray(gp.points), "targets": np.asarray(gp.values)}
+    if robot_state is not None:
+        arrays["robot_state"] = np.asarray(robot_state)
+    np.savez(tmp, **arrays)
     os.replace(tmp, out / "data.npz")
     tmp = out / "surface.tmp.obj"
     write_obj(tmp, mesh)

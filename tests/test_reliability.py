@@ -154,3 +154,106 @@ def test_meshcat_listens_on_localhost_only_unless_asked():
     assert _listening_addresses(meshcat.port()) == ["0100007F"]  # 127.0.0.1
     anywhere = start_meshcat("*")
     assert set(_listening_addresses(anywhere.port())) & {"00000000", "0" * 32}
+
+
+@pytest.mark.slow
+def test_a_run_resumed_at_its_middle_is_close_to_an_uninterrupted_one(
+    tmp_path, uninterrupted
+):
+    """--resume continues a run stopped at 0.4 m to 0.8 m. Its first half is
+    the stopped run's to the bit; the whole is close to a run that went to
+    0.8 m at once but not identical: the IK's held reference, the
+    limit-force integral and the strategy's last direction restart, and the
+    resumed simulation's clock (so its event times) starts again at 0."""
+    import shutil
+
+    half = tmp_path / "half"
+    shutil.copytree(uninterrupted, half)
+    before = json.loads((half / "run.json").read_text())
+    result = subprocess.run(
+        [
+            *CLI,
+            "explore",
+            "--resume",
+            str(half),
+            "--max-travel",
+            "0.8",
+            "--no-meshcat",
+            "--quiet",
+        ],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "Resuming at 0.4" in result.stdout
+    resumed = json.loads((half / "run.json").read_text())
+    full_out = tmp_path / "full"
+    result = subprocess.run(
+        [*CLI, "explore", *SHORT, "--max-travel", "0.8", "--out", str(full_out)],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    full = json.loads((full_out / "run.json").read_text())
+
+    n = len(before["samples"])
+    assert resumed["samples"][:n] == before["samples"] == full["samples"][:n]
+    times = [s["time_s"] for s in resumed["samples"]]
+    travels = [s["travel_m"] for s in resumed["samples"]]
+    assert np.all(np.diff(times) > 0) and np.all(np.diff(travels) >= 0)
+    a, b = resumed["summary"], full["summary"]
+    assert a["travel_m"] >= 0.8 and b["travel_m"] >= 0.8
+    # Measured: 49 vs 47 points, U 1.33 vs 1.24, 9.4 vs 9.2 s simulated.
+    assert a["n_points"] == pytest.approx(b["n_points"], rel=0.15)
+    assert a["final_uncertainty"] == pytest.approx(b["final_uncertainty"], rel=0.25)
+    assert a["sim_time_s"] == pytest.approx(b["sim_time_s"], rel=0.15)
+    assert a["contact_fraction"] > 0.9
+    data = np.load(half / "data.npz")
+    np.testing.assert_array_equal(
+        data["points"][: before["summary"]["n_points"]],
+        np.load(uninterrupted / "data.npz")["points"],
+    )
+
+
+@pytest.mark.slow
+def test_a_killed_run_resumes_from_its_logs(tmp_path):
+    """No run.json, no robot state: the robot restarts from its start pose,
+    the model keeps every logged point and the travel goes on."""
+    out = tmp_path / "run"
+    process = _start(out, "--max-travel", "50")
+    _wait_for_rows(process, out, 25)
+    process.kill()
+    process.communicate(timeout=60)
+    logged = len(_log_rows(out))
+    samples = [json.loads(x) for x in (out / "samples.jsonl").read_text().splitlines()]
+    result = subprocess.run(
+        [
+            *CLI,
+            "explore",
+            "--resume",
+            str(out),
+            "--max-travel",
+            str(samples[-1]["travel_m"] + 0.1),
+            "--no-meshcat",
+            "--quiet",
+        ],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "(robot from its start)" in result.stdout
+    record = json.loads((out / "run.json").read_text())
+    assert record["samples"][: len(samples)] == samples
+    assert record["summary"]["n_points"] > min(logged, samples[-1]["n_points"])
+    assert record["summary"]["travel_m"] >= samples[-1]["travel_m"] + 0.1
+
+
+def test_resume_needs_a_run_folder(tmp_path, capsys):
+    from drake_tactile.cli import main
+
+    code = main(["explore", "--resume", str(tmp_path), "--no-meshcat"])
+    err = capsys.readouterr().err
+    assert code == 2 and "nothing to resume" in err and "\n" not in err.strip()

@@ -104,6 +104,13 @@ class GpSurfaceEstimator(LeafSystem):
             prerequisites_of_calc={self.abstract_state_ticket(self._surface)},
         )
 
+    def set_observations(self, context, points, values) -> None:
+        """Starts the model in ``context`` from earlier observations (a
+        resumed run): points (k, 3) with targets (k,), in their order."""
+        model = self._model_value(context).copy()
+        model.add(np.asarray(points, dtype=float), np.asarray(values, dtype=float))
+        context.get_mutable_abstract_state(self._model).set_value(model)
+
     def _model_value(self, context) -> GPImplicitSurface:
         return context.get_abstract_state(self._model).get_value()
 

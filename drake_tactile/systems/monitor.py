@@ -55,6 +55,23 @@ class ExplorationMonitor(LeafSystem):
                 prerequisites_of_calc={self.discrete_state_ticket(self._state)},
             )
 
+    def set_progress(
+        self,
+        context,
+        *,
+        travel: float,
+        max_contact_force: float,
+        first_contact_time: float,
+    ):
+        """Continues an earlier run's bookkeeping in ``context`` (a resumed
+        run): its travel, peak force and first contact time (in this run's
+        clock, so negative; NaN when there was none)."""
+        s = context.get_discrete_state(self._state).get_value().copy()
+        s[self._TRAVEL] = travel
+        s[self._MAX_FORCE] = max_contact_force
+        s[self._FIRST] = first_contact_time
+        context.get_mutable_discrete_state(self._state).SetFromVector(s)
+
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value().copy()
         x = self._tip_position.Eval(context)
