@@ -17,6 +17,9 @@ Commands:
       The system diagram (Drake's Graphviz output, rates in the labels);
       writes the .dot file too, and the .svg/.png when Graphviz's `dot` is
       installed.
+  drake-tactile show DIR
+      Serve a finished run: its learned surface beside the true object in
+      Meshcat, and its meshcat.html recording to replay.
   drake-tactile scenarios
       List the shipped scenarios.
 
@@ -215,6 +218,23 @@ def _diagram(args) -> int:
     return 0
 
 
+def _show(args) -> int:
+    from drake_tactile.show import show
+
+    meshcat, url, server = show(args.run_dir, host=args.meshcat_host)
+    print(
+        f"Meshcat: {meshcat.web_url()} (learned surface, true object beside it)",
+        flush=True,
+    )
+    if url is not None:
+        print(f"Recording: {url} (replay in the Animations panel)", flush=True)
+    if sys.stdin.isatty():
+        input("Press Enter to quit. ")
+    if server is not None:
+        server.shutdown()
+    return 0
+
+
 def _scenarios(args) -> int:
     from drake_tactile.scenario import scenario_names
 
@@ -333,6 +353,11 @@ def _parser() -> argparse.ArgumentParser:
     diagram.add_argument(
         "--depth", type=int, default=1, help="how many levels of subsystems to draw"
     )
+
+    show = sub.add_parser("show", help="serve a finished run in Meshcat")
+    show.add_argument("run_dir", metavar="DIR", help="the run's --out folder")
+    show.add_argument("--meshcat-host", default="localhost", metavar="HOST")
+    show.set_defaults(func=_show)
 
     scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
     scenarios.set_defaults(func=_scenarios)

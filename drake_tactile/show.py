@@ -1,0 +1,113 @@
+"""Look at a finished run again, without re-simulating it.
+
+``show(run_dir)`` serves two things on this machine:
+
+- a live Meshcat with the run's final learned surface (coloured by its GP
+  variance, red high, blue low, as during the run) beside the true object
+  (moved aside along +x by its extent plus a margin, grey), and the
+  tactile points on the learned one (on-surface dark, free-space light);
+- the run's ``meshcat.html`` recording, replayable offline, over a small
+  HTTP server (when the run was made with Meshcat).
+
+Everything comes from the run folder: ``scenario.yaml`` (or the scenario in
+``run.json``), ``data.npz`` for the GP's observations and
+``meshcat.html``.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import json
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from drake_tactile.gpis import GPImplicitSurface
+from drake_tactile.scenario import Scenario, load_scenario, scenario_object
+from drake_tactile.surface import extract_surface
+
+PREFIX = "/drake_tactile_show"
+
+
+def _scenario(run_dir: Path) -> Scenario:
+    if (run_dir / "scenario.yaml").exists():
+        return load_scenario(run_dir / "scenario.yaml")
+    if (run_dir / "run.json").exists():
+        from pydrake.common.yaml import yaml_dump
+
+        record = json.loads((run_dir / "run.json").read_text())
+        return load_scenario(yaml_dump(record["scenario"]))
+    raise FileNotFoundError(f"no run in {run_dir} (no scenario.yaml or run.json)")
+
+
+def _serve(directory: Path, host: str):
+    """An HTTP server for ``directory`` on a free port, in a daemon thread."""
+    handler = functools.partial(
+        http.server.SimpleHTTPRequestHandler, directory=str(directory)
+    )
+    handler.log_message = lambda *args, **kwargs: None  # quiet
+    server = http.server.ThreadingHTTPServer((host, 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server
+
+
+def show(run_dir: str | Path, *, host: str = "localhost"):
+    """Draws the run in ``run_dir`` into a new Meshcat and serves its
+    recording; returns ``(meshcat, recording_url or None, server or None)``.
+    Raises FileNotFoundError / ValueError for a folder that holds no run."""
+    from pydrake.geometry import Meshcat, MeshcatParams, Rgba
+    from pydrake.perception import BaseField, Fields, PointCloud
+
+    from drake_tactile.systems.visualizer import variance_colors
+
+    run_dir = Path(run_dir)
+    scenario = _scenario(run_dir)
+    if not (run_dir / "data.npz").exists():
+        raise FileNotFoundError(f"no data.npz in {run_dir}: the run wrote no results")
+    with np.load(run_dir / "data.npz") as data:
+        points, targets = data["points"], data["targets"]
+    gp = GPImplicitSurface(
+        length_scale=scenario.gp.length_scale,
+        noise_std=scenario.gp.noise_std,
+        prior_mean=scenario.gp.prior_mean,
+    )
+    gp.add(points, targets)
+    bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
+    mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
+    obj = scenario_object(scenario)
+    V, F = obj.triangle_mesh()
+    lower, upper = obj.bounds
+    aside = np.array([1.3 * float(upper[0] - lower[0]) + 0.05, 0.0, 0.0])
+
+    meshcat = Meshcat(MeshcatParams(host=host))
+    meshcat.SetTriangleMesh(
+        f"{PREFIX}/true_object", (V + aside).T, F.T, Rgba(0.72, 0.72, 0.76, 1.0)
+    )
+    if not mesh.is_empty:
+        meshcat.SetTriangleColorMesh(
+            f"{PREFIX}/learned_surface",
+            np.asfortranarray(mesh.vertices.T, dtype=float),
+            np.asfortranarray(mesh.faces.T, dtype=np.int32),
+            np.asfortranarray(
+                variance_colors(mesh.variance, 1.0 / scenario.gp.length_scale)
+            ),
+        )
+    for name, target, rgba in (
+        ("surface_points", 0.0, Rgba(0.1, 0.1, 0.1, 1.0)),
+        ("free_points", 1.0, Rgba(0.85, 0.85, 0.85, 1.0)),
+    ):
+        chosen = points[targets == target]
+        cloud = PointCloud(len(chosen), Fields(BaseField.kXYZs))
+        cloud.mutable_xyzs()[:] = chosen.T
+        meshcat.SetObject(f"{PREFIX}/{name}", cloud, point_size=0.006, rgba=rgba)
+    centre = 0.5 * (lower + upper) + 0.5 * aside
+    size = float(np.max(upper - lower)) + float(aside[0])
+    meshcat.SetCameraPose(centre + size * np.array([0.1, -1.3, 0.8]), centre)
+
+    url, server = None, None
+    if (run_dir / "meshcat.html").exists():
+        server = _serve(run_dir, host)
+        url = f"http://{host}:{server.server_address[1]}/meshcat.html"
+    return meshcat, url, server
