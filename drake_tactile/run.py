@@ -256,6 +256,22 @@ def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
     )
 
 
+def camera_pose(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(camera position, target) in world: the scenario's ``viewer``, or from
+    the front right above the workspace, looking at its centre."""
+    lower = np.asarray(scenario.gp.workspace_lower, dtype=float)
+    upper = np.asarray(scenario.gp.workspace_upper, dtype=float)
+    centre, size = 0.5 * (lower + upper), float(np.max(upper - lower))
+    viewer = scenario.viewer
+    target = centre if viewer.camera_target is None else viewer.camera_target
+    position = (
+        centre + size * np.array([0.55, -0.8, 0.55])
+        if viewer.camera_position is None
+        else viewer.camera_position
+    )
+    return np.asarray(position, dtype=float), np.asarray(target, dtype=float)
+
+
 def run(
     scenario: Scenario,
     out_dir: str | Path,
@@ -306,10 +322,7 @@ def run(
         )
 
     if meshcat is not None:
-        lower = np.asarray(scenario.gp.workspace_lower, dtype=float)
-        upper = np.asarray(scenario.gp.workspace_upper, dtype=float)
-        centre, size = 0.5 * (lower + upper), float(np.max(upper - lower))
-        meshcat.SetCameraPose(centre + size * np.array([0.55, -0.8, 0.55]), centre)
+        meshcat.SetCameraPose(*camera_pose(scenario))
         meshcat.StartRecording(set_visualizations_while_recording=True)
         # Ends the run as the travel budget would (checked every GP tick).
         meshcat.AddButton(STOP_BUTTON)

@@ -211,6 +211,16 @@ class StopConfig:
 
 
 @dc.dataclass
+class ViewerConfig:
+    """How Meshcat frames the run, live and in the recording."""
+
+    # Camera position and the point it looks at, in world [m]; None: from
+    # the front right above the workspace (run.py's default framing).
+    camera_position: list[float] | None = None
+    camera_target: list[float] | None = None
+
+
+@dc.dataclass
 class Scenario:
     """Everything one exploration run needs."""
 
@@ -229,6 +239,7 @@ class Scenario:
     strategy: StrategyConfig = dc.field(default_factory=StrategyConfig)
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
     stop: StopConfig = dc.field(default_factory=StopConfig)
+    viewer: ViewerConfig = dc.field(default_factory=ViewerConfig)
     # Directory relative paths in the scenario are resolved against.
     base_dir: str = ""
 
@@ -397,6 +408,10 @@ def validate_scenario(s: Scenario) -> None:
         f"robot.max_tip_height {hi} must exceed min_tip_height {lo} by more "
         "than the limit task's two 1 cm bands",
     )
+    for key in ("camera_position", "camera_target"):
+        value = getattr(s.viewer, key)
+        if value is not None:
+            _finite_vector(value, 3, f"viewer.{key}")
     _finite_vector(s.gp.workspace_lower, 3, "gp.workspace_lower")
     _finite_vector(s.gp.workspace_upper, 3, "gp.workspace_upper")
     _check(

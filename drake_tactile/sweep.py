@@ -417,8 +417,16 @@ def _is_finished(case_dir: Path, case: Case) -> bool:
     if status is None or status.get("status") != "done":
         return False
     try:
-        return (case_dir / "scenario.yaml").read_text() == case.scenario_yaml
+        recorded = (case_dir / "scenario.yaml").read_text()
     except OSError:
+        return False
+    if recorded == case.scenario_yaml:
+        return True
+    # The same scenario written by another version (e.g. a field added
+    # since, at its default) is still the same case.
+    try:
+        return load_scenario(recorded) == load_scenario(case.scenario_yaml)
+    except ValueError:
         return False
 
 

@@ -109,3 +109,23 @@ def test_stop_button_ends_the_run_with_results_written(tmp_path):
     data = np.load(out / "data.npz")
     assert len(data["points"]) == summary["n_points"] >= 10
     assert (out / "meshcat.html").stat().st_size > 100_000
+
+
+def test_scenario_camera_frames_the_run():
+    from drake_tactile.run import camera_pose
+    from drake_tactile.scenario import ScenarioError, load_scenario, override_scenario
+
+    scenario = load_scenario("box_greedy")
+    position, target = camera_pose(scenario)
+    # The default: front right above the workspace, looking at its centre.
+    np.testing.assert_allclose(target, [0.0, 0.0, 0.0])
+    assert position[0] > 0 and position[1] < 0 and position[2] > 0
+    framed = override_scenario(
+        scenario,
+        ["viewer.camera_position=[1.0, 2.0, 1.5]", "viewer.camera_target=[0, 0, 0.1]"],
+    )
+    position, target = camera_pose(framed)
+    np.testing.assert_array_equal(position, [1.0, 2.0, 1.5])
+    np.testing.assert_array_equal(target, [0.0, 0.0, 0.1])
+    with pytest.raises(ScenarioError, match="viewer.camera_position"):
+        override_scenario(scenario, ["viewer.camera_position=[1.0, .nan, 1.5]"])

@@ -427,3 +427,25 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     assert "4.60 N (1.53x the limit) in `c`" in text
     csv_rows = _rows(out / "summary.csv")
     assert [r["pass_all"] for r in csv_rows] == ["True", "False", "False"]
+
+
+def test_a_case_recorded_by_an_older_version_counts_as_finished(tmp_path):
+    """A scenario.yaml without a field added since (at its default) is the
+    same case; one with a changed value is not."""
+    spec, base = load_sweep_spec(SMOKE)
+    case = expand_cases(spec, base)[0]
+    d = tmp_path / case.case_id
+    d.mkdir()
+    (d / "case.json").write_text(json.dumps({"status": "done"}))
+    older = "\n".join(
+        line
+        for line in case.scenario_yaml.splitlines()
+        if not line.startswith("viewer")
+    )
+    assert older != case.scenario_yaml
+    (d / "scenario.yaml").write_text(older)
+    assert sweep_module._is_finished(d, case)
+    (d / "scenario.yaml").write_text(
+        case.scenario_yaml.replace("force_limit: 3.0", "force_limit: 2.0")
+    )
+    assert not sweep_module._is_finished(d, case)
