@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,19 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q
+
+# The README's pictures, from real runs: the flagship's surface.png and its
+# U / Hausdorff plots, and the Fig. 3e/f comparison on the box.
+figures: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 $(BIN)/drake-tactile explore --scenario pr2_bowl_greedy \
+		--no-meshcat --quiet --out out/figures/pr2_bowl_greedy
+	OPENBLAS_NUM_THREADS=1 $(BIN)/drake-tactile compare --object box --out out/figures/compare
+	mkdir -p docs/figures
+	cp out/figures/pr2_bowl_greedy/surface.png docs/figures/flagship_surface.png
+	cp out/figures/pr2_bowl_greedy/uncertainty.png docs/figures/flagship_uncertainty.png
+	cp out/figures/pr2_bowl_greedy/hausdorff.png docs/figures/flagship_hausdorff.png
+	cp out/figures/compare/compare_uncertainty.png docs/figures/compare_uncertainty.png
+	cp out/figures/compare/compare_hausdorff.png docs/figures/compare_hausdorff.png
 
 bench: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/gp_update.py
