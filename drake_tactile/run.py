@@ -34,6 +34,7 @@ from drake_tactile.probing import LIFT_COST, PROBING_MARGIN, run_point_probing
 from drake_tactile.scenario import (
     PROBING_STRATEGIES,
     Scenario,
+    load_scenario,
     scenario_object,
     scenario_to_dict,
 )
@@ -194,13 +195,12 @@ def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
 
     Reads ``scenario.yaml`` (written when a run starts), then ``data.npz``
     and ``run.json`` when the run ended by itself, by Ctrl-C, SIGTERM or the
-    Stop button (they hold the robot's last state too), else
-    ``tactile_log.csv`` and ``samples.jsonl`` (a killed run: the robot
-    restarts from its start pose, the model and the travel go on). Raises
-    ValueError (FileNotFoundError) naming what is missing.
+    Stop button (they hold the robot's last state too), else, when the logs
+    hold more samples than run.json (a killed run, or one killed after a
+    resume), ``tactile_log.csv`` and ``samples.jsonl``: the robot restarts
+    from its start pose, the model and the travel go on. Raises ValueError
+    (FileNotFoundError) naming what is missing.
     """
-    from drake_tactile.scenario import load_scenario
-
     out = Path(out_dir)
     if not (out / SCENARIO_FILE).exists():
         raise FileNotFoundError(f"nothing to resume in {out}: no {SCENARIO_FILE}")
@@ -210,8 +210,19 @@ def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
     if scenario.strategy.acquisition == "normal_finding":
         raise ValueError("normal-finding runs cannot be resumed (the goal order)")
     robot_state = None
+    logged = []
+    if (out / SAMPLES_LOG).exists():
+        for line in (out / SAMPLES_LOG).read_text().splitlines():
+            try:
+                logged.append(json.loads(line))
+            except ValueError:  # a line cut by the kill
+                break
+    record = None
     if (out / "run.json").exists() and (out / "data.npz").exists():
         record = json.loads((out / "run.json").read_text())
+        if len(record["samples"]) < len(logged):
+            record = None  # older than the logs
+    if record is not None:
         samples, summary = record["samples"], record["summary"]
         with np.load(out / "data.npz") as data:
             points, values = data["points"], data["targets"]
@@ -220,13 +231,7 @@ def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
         first_contact = summary.get("first_contact_time_s")
         max_force = summary.get("max_contact_force_n") or 0.0
     else:
-        samples = []
-        if (out / SAMPLES_LOG).exists():
-            for line in (out / SAMPLES_LOG).read_text().splitlines():
-                try:
-                    samples.append(json.loads(line))
-                except ValueError:  # a line cut by the kill
-                    break
+        samples = logged
         rows = np.zeros((0, 4))
         if (out / TACTILE_LOG).exists():
             text = (out / TACTILE_LOG).read_text().splitlines()[1:]
