@@ -66,13 +66,14 @@ def plot_run(record: dict, out: Path) -> list[Path]:
 
 
 def _lambert(verts, faces, elev: float, azim: float) -> np.ndarray:
-    """(F,) shading in [0.35, 1] of each face lit from the viewer's side."""
+    """(F,) shading in [0.35, 1] of each face lit from the viewer's side
+    (two-sided: matplotlib's depth sort can draw a back face in front)."""
     tri = verts[faces]
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-15)
     e, a = np.radians(elev + 20.0), np.radians(azim - 30.0)
     light = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
-    return 0.35 + 0.65 * np.clip(normals @ light, 0.0, 1.0)
+    return 0.35 + 0.65 * np.abs(normals @ light)
 
 
 def plot_surface(
@@ -114,7 +115,12 @@ def plot_surface(
                 colours = colours * _lambert(verts, faces, elev, azim)[:, None]
                 ax.add_collection3d(
                     Poly3DCollection(
-                        verts[faces], facecolors=colours, edgecolor="none", alpha=1.0
+                        verts[faces],
+                        facecolors=colours,
+                        edgecolor="none",
+                        linewidth=0.0,
+                        antialiased=False,
+                        alpha=1.0,
                     )
                 )
             for axis, c in zip("xyz", centre, strict=True):
