@@ -34,6 +34,7 @@ from drake_tactile.probing import LIFT_COST, PROBING_MARGIN, run_point_probing
 from drake_tactile.scenario import (
     PROBING_STRATEGIES,
     Scenario,
+    first_line,
     load_scenario,
     scenario_object,
     scenario_to_dict,
@@ -69,11 +70,6 @@ class Sample:
     contact_force_n: float
     acquisition: float | None = None
     goal_index: int | None = None
-
-
-def _first_line(e: BaseException) -> str:
-    text = str(e).strip()
-    return text.splitlines()[0] if text else type(e).__name__
 
 
 class _TactileLog:
@@ -413,7 +409,7 @@ def run(
         reason = "terminated (SIGTERM)" if str(e) == "SIGTERM" else "interrupted"
     except Exception as e:
         pending_error = e
-        reason = f"error: {type(e).__name__}: {_first_line(e)}"
+        reason = f"error: {type(e).__name__}: {first_line(e)}"
     finally:
         log.close()
         if meshcat is not None:
@@ -431,7 +427,7 @@ def run(
             final_u = uncertainty_measure(final_mesh)
             final_errors = score(final_mesh)
     except Exception as e:  # keep what was learned; say what failed
-        errors_after.append(f"final scoring: {type(e).__name__}: {_first_line(e)}")
+        errors_after.append(f"final scoring: {type(e).__name__}: {first_line(e)}")
         pending_error = pending_error or e
     first_contact = _finite_or_none(t0 + port("first_contact_time")[0])
     after = [
@@ -697,7 +693,7 @@ def _write_outputs(
     except Exception as e:
         failure = e
         record["summary"].setdefault("errors", []).append(
-            f"outputs: {type(e).__name__}: {_first_line(e)}"
+            f"outputs: {type(e).__name__}: {first_line(e)}"
         )
         write_text_atomic(out / "run.json", json.dumps(record, indent=1))
     return failure

@@ -289,7 +289,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return scenario
 
 
-def _first_line(e: Exception) -> str:
+def first_line(e: BaseException) -> str:
+    """The first line of an exception's message (its type if it has none),
+    for the one-line errors the CLI prints."""
     text = str(e).strip()
     return text.splitlines()[0] if text else type(e).__name__
 
@@ -304,9 +306,9 @@ def _load_typed(data: str, what: str, defaults: Scenario | None = None) -> Scena
         # pydrake's loader asserts when a mapping is given a scalar.
         raise ScenarioError(f"{what}: a section got the plain value {e}") from None
     except (RuntimeError, ValueError, TypeError) as e:
-        raise ScenarioError(f"{what}: {_first_line(e)}") from None
+        raise ScenarioError(f"{what}: {first_line(e)}") from None
     except Exception as e:  # PyYAML's YAMLError (malformed YAML)
-        raise ScenarioError(f"{what}: malformed YAML: {_first_line(e)}") from None
+        raise ScenarioError(f"{what}: malformed YAML: {first_line(e)}") from None
 
 
 def override_scenario(scenario: Scenario, assignments) -> Scenario:
@@ -333,7 +335,7 @@ def override_scenario(scenario: Scenario, assignments) -> Scenario:
             value = yaml_load(data=f"value: {value_text}")["value"]
         except Exception as e:  # PyYAML's yaml.YAMLError; PyYAML is not imported here
             raise ScenarioError(
-                f"bad YAML value in override '{assignment}': {_first_line(e)}"
+                f"bad YAML value in override '{assignment}': {first_line(e)}"
             ) from None
         tree = value
         for part in reversed(parts):
@@ -454,7 +456,7 @@ def _validate_object(s: Scenario) -> None:
     try:
         obj = scenario_object(s)
     except (ValueError, FileNotFoundError, TypeError) as e:
-        raise ScenarioError(f"bad object: {_first_line(e)}") from None
+        raise ScenarioError(f"bad object: {first_line(e)}") from None
     lower, upper = obj.bounds
     ws_lower = np.asarray(s.gp.workspace_lower, dtype=float)
     ws_upper = np.asarray(s.gp.workspace_upper, dtype=float)

@@ -45,6 +45,7 @@ from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load
 from drake_tactile.scenario import (
     ObjectConfig,
     ScenarioError,
+    first_line,
     load_scenario,
     override_scenario,
     validate_scenario,
@@ -156,11 +157,6 @@ class Case:
     scenario_yaml: str
 
 
-def _first_line(e: BaseException) -> str:
-    text = str(e).strip()
-    return text.splitlines()[0] if text else type(e).__name__
-
-
 def load_sweep_spec(name_or_path: str | Path) -> tuple[SweepSpec, Path]:
     """Loads a spec by path (or a shipped name in ``sweeps/``).
 
@@ -176,7 +172,7 @@ def load_sweep_spec(name_or_path: str | Path) -> tuple[SweepSpec, Path]:
     try:
         raw = yaml_load(data=path.read_text()) or {}
     except Exception as e:  # PyYAML's YAMLError; PyYAML is not imported here
-        raise ScenarioError(f"{what}: {_first_line(e)}") from None
+        raise ScenarioError(f"{what}: {first_line(e)}") from None
     if not isinstance(raw, dict):
         raise ScenarioError(f"{what}: expected a mapping at the top level")
     # Override values are free YAML; the typed schema holds them as text.
@@ -194,7 +190,7 @@ def load_sweep_spec(name_or_path: str | Path) -> tuple[SweepSpec, Path]:
     except AssertionError as e:
         raise ScenarioError(f"{what}: a section got the plain value {e}") from None
     except (RuntimeError, ValueError, TypeError) as e:
-        raise ScenarioError(f"{what}: {_first_line(e)}") from None
+        raise ScenarioError(f"{what}: {first_line(e)}") from None
     _validate_spec(spec, what)
     return spec, path.resolve().parent
 
@@ -444,7 +440,7 @@ def run_case(case_dir: str) -> dict:
         scenario = load_scenario(case_dir / "scenario.yaml")
         run(scenario, case_dir, meshcat=None, progress=False)
     except Exception as e:
-        status.update(status="failed", error=f"{type(e).__name__}: {_first_line(e)}")
+        status.update(status="failed", error=f"{type(e).__name__}: {first_line(e)}")
     status["wall_time_s"] = time.perf_counter() - start
     _write_atomic(case_dir / "case.json", json.dumps(status, indent=1))
     return status
