@@ -190,7 +190,10 @@ class ControllerConfig:
     limit_force_gain: float = 50.0
     limit_force_decay_time: float = 0.2
     # Proportional part of the limit-force law [-] (N of pull per N of excess).
-    limit_force_proportional_gain: float = 30.0
+    # Judged on sweeps/robust_cylinder.yaml (50 cases, 2026-12-16): with 45
+    # instead of 30, 48/50 instead of 47/50 cases met all three robustness
+    # criteria, the largest force fell from 5.25 to 4.86 N (docs/results.md).
+    limit_force_proportional_gain: float = 45.0
     # Time constant of a first-order low-pass on the force the limit-force
     # law reads [s]; 0 = the raw reading (see docs/controller.md).
     limit_force_filter_time: float = 0.0
