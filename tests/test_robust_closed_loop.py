@@ -1,0 +1,31 @@
+"""The cylinder robot in closed loop on a case no scenario ships: an
+ellipsoid placed, turned and scaled as sweeps/robust_cylinder.yaml draws
+it (case ellipsoid_greedy_s2: offset (-0.4, 1.4, 2.4) cm, yaw 6.24 rad,
+scale 1.15), for 1.5 m of travel."""
+
+import pytest
+
+from drake_tactile.run import run
+from drake_tactile.scenario import load_scenario, override_scenario
+from drake_tactile.sweep import expand_cases, load_sweep_spec
+
+
+@pytest.mark.slow
+def test_cylinder_robot_on_an_unseen_placement_and_size(tmp_path):
+    spec, base = load_sweep_spec("robust_cylinder")
+    case = next(
+        c for c in expand_cases(spec, base) if c.case_id == "ellipsoid_greedy_s2"
+    )
+    assert case.scale != 1.0 and case.yaw != 0.0  # not a shipped object
+    scenario = override_scenario(
+        load_scenario(case.scenario_yaml), ["stop.max_travel=1.5"]
+    )
+    record = run(scenario, tmp_path, progress=False)
+    summary = record["summary"]
+    limit = scenario.controller.force_limit
+    u = [s["uncertainty"] for s in record["samples"] if s["uncertainty"] is not None]
+    # Measured (2026-12-16): contact 100 %, largest force 3.05 N, U 2.83 -> 1.31.
+    assert summary["contact_fraction"] >= 0.9
+    assert summary["max_contact_force_n"] <= 1.5 * limit
+    assert summary["final_uncertainty"] < 0.6 * u[0]
+    assert summary["travel_m"] >= 1.5
