@@ -34,7 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_tactile.probing import run_point_probing
+from drake_tactile.probing import (
+    LIFT_COST,
+    PROBING_MARGIN,
+    probing_bounds,
+    run_point_probing,
+)
 from drake_tactile.scenario import (
     ObjectConfig,
     load_scenario,
@@ -44,10 +49,6 @@ from drake_tactile.scenario import (
 
 __all__ = ["LIFT_COST", "PROBING_MARGIN", "PROBING_METRIC_EVALS", "compare"]
 
-# The paper's extra travel per probe for lift-off and touch-down [m].
-LIFT_COST = 0.2
-# Probing estimates are extracted in the object's bounds grown by this [m].
-PROBING_MARGIN = 0.15
 # The surface error of a probing run is evaluated at most this many times.
 PROBING_METRIC_EVALS = 20
 # Surface-error sampling density [1/m^2], the one run.py uses in its loop.
@@ -86,23 +87,14 @@ def _scenario_for(name: str, shape: str, seed: int, max_travel: float | None):
 
 def _probing_curve(obj, scenario, mode: str, n_probes: int, seed: int) -> dict:
     """One point-probing run under the paper's travel-cost model."""
-    gp_config = scenario.gp
-    gp_params = {
-        "length_scale": gp_config.length_scale,
-        "noise_std": gp_config.noise_std,
-        "prior_mean": gp_config.prior_mean,
-    }
-    lower, upper = np.asarray(obj.bounds, dtype=float).reshape(2, 3)
-    bounds = np.vstack([lower - PROBING_MARGIN, upper + PROBING_MARGIN])
-    resolution = gp_config.surface_resolution
     result = run_point_probing(
         obj,
         mode=mode,
         n_probes=n_probes,
         seed=seed,
-        gp_params=gp_params,
-        bounds=bounds,
-        resolution=resolution,
+        gp_params=scenario.gp.model_params(),
+        bounds=probing_bounds(obj),
+        resolution=scenario.gp.surface_resolution,
         start=scenario.robot.initial_tip_position,
         lift_cost=LIFT_COST,
         metrics_every=max(1, math.ceil(n_probes / PROBING_METRIC_EVALS)),
@@ -318,16 +310,9 @@ def compare(
             "start": list(base.robot.initial_tip_position),
         },
         "scoring": {
-            "gp": {
-                "length_scale": base.gp.length_scale,
-                "noise_std": base.gp.noise_std,
-                "prior_mean": base.gp.prior_mean,
-            },
+            "gp": base.gp.model_params(),
             "surface_resolution_m": base.gp.surface_resolution,
-            "probing_bounds": [
-                (np.asarray(obj.bounds[0]) - PROBING_MARGIN).tolist(),
-                (np.asarray(obj.bounds[1]) + PROBING_MARGIN).tolist(),
-            ],
+            "probing_bounds": probing_bounds(obj).tolist(),
             "metric_samples_per_m2": METRIC_SAMPLES_PER_M2,
         },
         "methods": methods,

@@ -38,12 +38,25 @@ import numpy as np
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.surface import extract_surface, uncertainty_measure
 
-__all__ = ["LIFT_COST", "PROBING_MARGIN", "ProbingResult", "run_point_probing"]
+__all__ = [
+    "LIFT_COST",
+    "PROBING_MARGIN",
+    "ProbingResult",
+    "probing_bounds",
+    "run_point_probing",
+]
 
 # The paper's extra travel per probe for lift-off and touch-down [m].
 LIFT_COST = 0.2
 # Probing estimates are extracted in the object's bounds grown by this [m].
 PROBING_MARGIN = 0.15
+
+
+def probing_bounds(obj) -> np.ndarray:
+    """(2, 3) the box a probing estimate is extracted in: the object's
+    bounds grown by :data:`PROBING_MARGIN`."""
+    lower, upper = np.asarray(obj.bounds, dtype=float).reshape(2, 3)
+    return np.vstack([lower - PROBING_MARGIN, upper + PROBING_MARGIN])
 
 
 @dc.dataclass

@@ -30,7 +30,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
-from drake_tactile.probing import LIFT_COST, PROBING_MARGIN, run_point_probing
+from drake_tactile.probing import LIFT_COST, probing_bounds, run_point_probing
 from drake_tactile.scenario import (
     PROBING_STRATEGIES,
     Scenario,
@@ -509,13 +509,8 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     """
     start = time.perf_counter()
     obj = scenario_object(scenario)
-    gp_params = {
-        "length_scale": scenario.gp.length_scale,
-        "noise_std": scenario.gp.noise_std,
-        "prior_mean": scenario.gp.prior_mean,
-    }
-    lower, upper = np.asarray(obj.bounds, dtype=float)
-    bounds = np.vstack([lower - PROBING_MARGIN, upper + PROBING_MARGIN])
+    gp_params = scenario.gp.model_params()
+    bounds = probing_bounds(obj)
     budget = scenario.stop.max_travel
     result = run_point_probing(
         obj,

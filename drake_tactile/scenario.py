@@ -120,6 +120,14 @@ class GpConfig:
     )
     workspace_upper: list[float] = dc.field(default_factory=lambda: [0.45, 0.45, 0.3])
 
+    def model_params(self) -> dict:
+        """The keyword arguments of ``GPImplicitSurface`` (eqs. 1-7)."""
+        return {
+            "length_scale": self.length_scale,
+            "noise_std": self.noise_std,
+            "prior_mean": self.prior_mean,
+        }
+
 
 @dc.dataclass
 class StrategyConfig:

@@ -68,11 +68,7 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
         raise FileNotFoundError(f"no data.npz in {run_dir}: the run wrote no results")
     with np.load(run_dir / "data.npz") as data:
         points, targets = data["points"], data["targets"]
-    gp = GPImplicitSurface(
-        length_scale=scenario.gp.length_scale,
-        noise_std=scenario.gp.noise_std,
-        prior_mean=scenario.gp.prior_mean,
-    )
+    gp = GPImplicitSurface(**scenario.gp.model_params())
     gp.add(points, targets)
     bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
     mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load_typed
 
+from drake_tactile.run import run, write_text_atomic
 from drake_tactile.scenario import (
     ObjectConfig,
     ScenarioError,
@@ -395,12 +396,6 @@ def expand_cases(
 
 
 # ---- running ---------------------------------------------------------------
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def _case_status(case_dir: Path) -> dict | None:
     try:
         return json.loads((case_dir / "case.json").read_text())
@@ -429,9 +424,6 @@ def _is_finished(case_dir: Path, case: Case) -> bool:
 def run_case(case_dir: str) -> dict:
     """Runs the case in ``case_dir`` (its ``scenario.yaml``) and writes
     ``case.json``. An exception is recorded, not raised. Returns the status."""
-    # Imported here: a worker process pays for pydrake only when it runs.
-    from drake_tactile.run import run
-
     case_dir = Path(case_dir)
     (case_dir / "case.json").unlink(missing_ok=True)
     start = time.perf_counter()
@@ -442,7 +434,7 @@ def run_case(case_dir: str) -> dict:
     except Exception as e:
         status.update(status="failed", error=f"{type(e).__name__}: {first_line(e)}")
     status["wall_time_s"] = time.perf_counter() - start
-    _write_atomic(case_dir / "case.json", json.dumps(status, indent=1))
+    write_text_atomic(case_dir / "case.json", json.dumps(status, indent=1))
     return status
 
 
@@ -582,14 +574,14 @@ def run_sweep(
             for c in cases
         ],
     }
-    _write_atomic(out / "sweep.json", json.dumps(index, indent=1))
+    write_text_atomic(out / "sweep.json", json.dumps(index, indent=1))
     todo = []
     for case in cases:
         case_dir = cases_dir / case.case_id
         if _is_finished(case_dir, case):
             continue
         case_dir.mkdir(exist_ok=True)
-        _write_atomic(case_dir / "scenario.yaml", case.scenario_yaml)
+        write_text_atomic(case_dir / "scenario.yaml", case.scenario_yaml)
         todo.append(str(case_dir))
     if progress:
         print(
@@ -946,7 +938,7 @@ def report(out: str | Path, *, progress: bool = True) -> dict:
                 " / ".join(case["group"].split(" / ")[1:]) or case["group"], []
             ).append({name: _curve(record, key) for name, key in _KEYS[:3]})
     _write_csv(rows, out / "summary.csv")
-    _write_atomic(out / "summary.md", _summary_markdown(index["name"], rows))
+    write_text_atomic(out / "summary.md", _summary_markdown(index["name"], rows))
     figures = []
     for label, by_group in curves.items():
         path = out / f"figure_{_slug(label)}.png"

@@ -52,11 +52,7 @@ class GpSurfaceEstimator(LeafSystem):
         self._contact_point = self.DeclareVectorInputPort("contact_point", 3)
         self._tip_position = self.DeclareVectorInputPort("tip_position", 3)
 
-        model = GPImplicitSurface(
-            length_scale=config.length_scale,
-            noise_std=config.noise_std,
-            prior_mean=config.prior_mean,
-        )
+        model = GPImplicitSurface(**config.model_params())
         self._model = self.DeclareAbstractState(AbstractValue.Make(model))
         self._surface = self.DeclareAbstractState(
             AbstractValue.Make((SurfaceMesh.empty(), float("nan"), 0))
