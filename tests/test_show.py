@@ -1,9 +1,9 @@
 """`drake-tactile show DIR`: a finished run in Meshcat again, without
 re-simulating."""
 
+import http.client
 import subprocess
 import sys
-import urllib.request
 
 import pytest
 from pydrake.geometry import Meshcat
@@ -28,8 +28,15 @@ def test_show_draws_the_run_and_serves_its_recording(finished_run):
     try:
         for name in ("true_object", "learned_surface", "surface_points", "free_points"):
             assert meshcat.HasPath(f"{PREFIX}/{name}"), name
-        with urllib.request.urlopen(url, timeout=10) as response:
-            served = response.read()
+        # The local server, asked as a browser asks it.
+        host_port, path = url.removeprefix("http://").split("/", 1)
+        host, port = host_port.split(":")
+        connection = http.client.HTTPConnection(host, int(port), timeout=10)
+        connection.request("GET", "/" + path)
+        response = connection.getresponse()
+        assert response.status == 200
+        served = response.read()
+        connection.close()
         assert served == (finished_run / "meshcat.html").read_bytes()
     finally:
         server.shutdown()
