@@ -29,6 +29,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_tactile.diagram import build_exploration_diagram
+from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
 from drake_tactile.probing import LIFT_COST, probing_bounds, run_point_probing
 from drake_tactile.scenario import (
@@ -45,7 +46,7 @@ from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_meas
 SURFACE_PNG_CHORD = 3e-3
 # The Meshcat button that ends a run cleanly.
 STOP_BUTTON = "Stop"
-# The tactile data and the samples, appended during the run (_TactileLog).
+# The tactile data and the samples, appended during the run (_RunLog).
 TACTILE_LOG = "tactile_log.csv"
 SAMPLES_LOG = "samples.jsonl"
 # The scenario as run, written when a run starts (what --resume reads).
@@ -72,7 +73,7 @@ class Sample:
     goal_index: int | None = None
 
 
-class _TactileLog:
+class _RunLog:
     """Appends every new GP observation to ``tactile_log.csv`` (columns x,
     y, z [m], target (0 surface, 1 free space), t [s]) and every sample to
     ``samples.jsonl`` as the run goes, flushed each GP tick, so that even a
@@ -346,7 +347,7 @@ def run(
     reason = "time budget"
     # Raised during the loop; re-raised once what was learned is written.
     pending_error: BaseException | None = None
-    log = _TactileLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
+    log = _RunLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
     k = 0
     try:
         while True:
@@ -545,7 +546,7 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     ]
     # The model of the first n probes: the GP's data are in insertion order.
     m = int(result.n_points[n - 1])
-    gp = type(result.gp)(**gp_params)
+    gp = GPImplicitSurface(**gp_params)
     gp.add(np.asarray(result.gp.points)[:m], np.asarray(result.gp.values)[:m])
     mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
     errors = None
