@@ -207,6 +207,22 @@ class ControllerConfig:
     limit_force_filter_time: float = 0.0
     # IK / task-space controller period [s] (the paper: 100 Hz).
     period: float = 0.01
+    # Three options for exploring objects the scenario knows nothing about
+    # (issue 12; docs/controller.md, "Objects it has not seen"); all off in
+    # the shipped scenarios, which their tests pin.
+    # After lift-off, the measured normal of the blend (measured_normal_weight)
+    # continues as the direction from the last contact point to the tip, so
+    # the push heads back to where the object was felt (tasks.
+    # measured_contact_normal); False: the GP normal alone off contact.
+    lost_contact_normal: bool = False
+    # Inside the height limits' bands, drop the part of the strategy's
+    # direction that points into the limit (tasks.height_limited_direction).
+    slide_along_height_limits: bool = False
+    # A virtual wall at robot.min_tip_height / max_tip_height in the 1 kHz
+    # joint controller, outside the compliance projector
+    # (control/height_wall.py): stiffness [N/m] (0 = off), damping [N s/m].
+    height_wall_stiffness: float = 0.0
+    height_wall_damping: float = 50.0
 
 
 @dc.dataclass
@@ -421,6 +437,12 @@ def validate_scenario(s: Scenario) -> None:
         f"robot.max_tip_height {hi} must exceed min_tip_height {lo} by more "
         "than the limit task's two 1 cm bands",
     )
+    for key in ("height_wall_stiffness", "height_wall_damping"):
+        value = getattr(s.controller, key)
+        _check(
+            isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
+            f"controller.{key} must be a number >= 0, got {value}",
+        )
     for key in ("camera_position", "camera_target"):
         value = getattr(s.viewer, key)
         if value is not None:

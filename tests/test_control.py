@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from drake_tactile.control.height_wall import height_wall_force, height_wall_torque
 from drake_tactile.control.ik import solve_ik
 from drake_tactile.control.joint_pd import (
     cartesian_compliant_stiffness,
@@ -23,13 +24,17 @@ from drake_tactile.control.limit_force import (
 from drake_tactile.control.tasks import (
     BASIS_SINGULAR_DIRECTION,
     Task,
+    blend_normal,
     contact_velocity_task,
     force_gate,
     height_limit_task,
+    height_limited_direction,
     joint_limit_task,
+    measured_contact_normal,
     pointing_task,
     posture_task,
     projected_reference,
+    recovery_weight,
     tangent_basis,
     tangent_position_task,
     tangent_projector,
@@ -687,3 +692,102 @@ def test_limit_force_proportional_part_acts_only_above_the_limit():
     assert limit_force_pull(0.0, cfg, 3.0 + 1e-9) == pytest.approx(1e-8)
     with pytest.raises(ValueError, match="proportional_gain"):
         LimitForceConfig(proportional_gain=-1.0)
+
+
+def test_height_wall_force_closed_form_and_continuity():
+    kw = dict(z_min=0.575, z_max=0.80, stiffness=2000.0, damping=50.0, margin=0.01)
+    # Inside the band: no force whatever the speed.
+    assert height_wall_force(0.60, -1.0, **kw) == 0.0
+    assert height_wall_force(0.575, -1.0, **kw) == 0.0
+    # 2 mm below the floor, at rest: k v, up.
+    assert height_wall_force(0.573, 0.0, **kw) == pytest.approx(4.0)
+    # Moving down at 0.1 m/s, 2 mm deep: damping ramped in by v / margin.
+    assert height_wall_force(0.573, -0.1, **kw) == pytest.approx(4.0 + 50 * 0.2 * 0.1)
+    # Deeper than the margin: the full damping.
+    assert height_wall_force(0.56, -0.1, **kw) == pytest.approx(30.0 + 5.0)
+    # Leaving fast: the wall never pulls the tip into itself.
+    assert height_wall_force(0.573, 10.0, **kw) == 0.0
+    # The ceiling pushes down, mirrored.
+    assert height_wall_force(0.802, 0.1, **kw) == pytest.approx(-(4.0 + 50 * 0.2 * 0.1))
+    # Continuous at the wall's face, at any speed.
+    for speed in (-1.0, 0.0, 1.0):
+        assert abs(height_wall_force(0.575 - 1e-9, speed, **kw)) < 1e-5
+    # Either side may be absent.
+    assert height_wall_force(0.0, 0.0, **{**kw, "z_min": None}) == 0.0
+    with pytest.raises(ValueError, match="margin"):
+        height_wall_force(0.5, 0.0, **{**kw, "margin": 0.0})
+
+
+def test_height_wall_torque_is_the_vertical_force_through_the_jacobian():
+    rng = np.random.default_rng(8)
+    J = rng.normal(size=(3, 7))
+    f = np.array([0.0, 0.0, 3.5])
+    np.testing.assert_allclose(height_wall_torque(3.5, J), J.T @ f, rtol=1e-14)
+
+
+def test_measured_contact_normal_in_contact_and_after_lift_off():
+    x = np.array([0.4, -0.2, 0.6])
+    kw = dict(threshold=1.0, tip_radius=0.03)
+    f = np.array([-3.0, 0.0, 4.0])  # 5 N, outward and up
+    m, p_c = measured_contact_normal(x, f, None, **kw)
+    np.testing.assert_allclose(m, [-0.6, 0.0, 0.8])
+    np.testing.assert_allclose(p_c, x - 0.03 * m)
+    # Lift-off with the tip where it was: the same normal (no jump) ...
+    m0, kept = measured_contact_normal(x, [0.0, 0.0, 0.5], p_c, **kw)
+    np.testing.assert_allclose(m0, m, atol=1e-15)
+    assert kept is p_c
+    # ... and then from the kept point to the tip: the push -n heads back.
+    x_off = x + np.array([0.05, 0.0, -0.02])
+    m1, _ = measured_contact_normal(x_off, np.zeros(3), p_c, **kw)
+    np.testing.assert_allclose(m1, (x_off - p_c) / np.linalg.norm(x_off - p_c))
+    assert (-m1) @ (p_c - x_off) > 0.999 * np.linalg.norm(p_c - x_off)
+    # Nothing measured before the first contact.
+    assert measured_contact_normal(x, np.zeros(3), None, **kw) == (None, None)
+
+
+def test_blend_normal():
+    n = np.array([0.0, 0.0, 1.0])
+    m = np.array([1.0, 0.0, 0.0])
+    np.testing.assert_allclose(blend_normal(n, m, 0.0), n)
+    np.testing.assert_allclose(blend_normal(n, m, 1.0), m)
+    np.testing.assert_allclose(blend_normal(n, m, 0.5), [2**-0.5, 0.0, 2**-0.5])
+    # Opposite normals at w = 1/2 cancel: n is kept.
+    np.testing.assert_allclose(blend_normal(n, -n, 0.5), n)
+    with pytest.raises(ValueError, match="weight"):
+        blend_normal(n, m, 1.5)
+
+
+def test_height_limited_direction_slides_along_the_limit():
+    d = np.array([0.01, 0.02, -0.03])
+    kw = dict(z_min=0.575, z_max=0.80, margin=0.01)
+    # Above the band, or pointing away from the limit: unchanged.
+    np.testing.assert_array_equal(height_limited_direction(d, 0.60, **kw), d)
+    up = np.array([0.01, 0.02, 0.03])
+    np.testing.assert_array_equal(height_limited_direction(up, 0.57, **kw), up)
+    # Half-way into the band: half the downward part; at the limit none.
+    np.testing.assert_allclose(
+        height_limited_direction(d, 0.58, **kw), [0.01, 0.02, -0.015]
+    )
+    np.testing.assert_allclose(
+        height_limited_direction(d, 0.575, **kw), [0.01, 0.02, 0]
+    )
+    np.testing.assert_allclose(height_limited_direction(d, 0.56, **kw), [0.01, 0.02, 0])
+    # The ceiling, mirrored; and continuity at the band's edge.
+    np.testing.assert_allclose(
+        height_limited_direction(up, 0.795, **kw), [0.01, 0.02, 0.015]
+    )
+    edge = height_limited_direction(d, 0.585 - 1e-9, **kw)
+    np.testing.assert_allclose(edge, d, atol=1e-8)
+    # The input is not modified.
+    assert d[2] == -0.03
+
+
+def test_recovery_weight_ramps_from_the_blend_weight_to_one():
+    kw = dict(tip_radius=0.03, weight=0.5, ramp=0.02)
+    assert recovery_weight(0.03, **kw) == 0.5  # at lift-off: no jump
+    assert recovery_weight(0.02, **kw) == 0.5
+    assert recovery_weight(0.04, **kw) == pytest.approx(0.75)
+    assert recovery_weight(0.05, **kw) == 1.0
+    assert recovery_weight(0.5, **kw) == 1.0
+    with pytest.raises(ValueError, match="ramp"):
+        recovery_weight(0.04, tip_radius=0.03, weight=0.5, ramp=0.0)

@@ -1435,3 +1435,94 @@ def test_task_space_cuts_a_remote_reference_to_max_step():
         np.linalg.norm(step), k / (k + w_t) * config.max_step, rtol=1e-9
     )
     assert abs(step @ n) < 1e-12
+
+
+@pytest.mark.parametrize("wall", [0.0, 2000.0])
+def test_height_wall_holds_the_tip_where_the_compliance_gives_way(wall):
+    """The tip pushed down (qdot* = -5 cm/s in z) against a floor normal
+    with gamma = 1: the projector removes every bit of vertical stiffness,
+    so the height limit of the IK could not act. The 1 kHz wall holds the
+    tip at z_min - F/k with F = kd * 5 cm/s (closed form, at rest);
+    without it the tip sinks freely."""
+    builder = DiagramBuilder()
+    plant, spec, _ = cylinder_plant()
+    z0 = float(spec.q_nominal[2])
+    spec = dataclasses.replace(spec, min_tip_height=z0 - 0.01)
+    config = ControllerConfig(
+        compliance=1.0, height_wall_stiffness=wall, height_wall_damping=50.0
+    )
+    plant = builder.AddSystem(plant)
+    controller = builder.AddSystem(joint_controller(plant, spec, config))
+    builder.Connect(
+        plant.get_state_output_port(), controller.GetInputPort("robot_state")
+    )
+    builder.Connect(
+        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
+    )
+    for name in ("desired_state", "surface_normal", "contact_force"):
+        builder.ExportInput(controller.GetInputPort(name), name)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    push = np.r_[spec.q_nominal, 0.0, 0.0, -0.05, 0.0, 0.0, 0.0]
+    diagram.GetInputPort("desired_state").FixValue(context, push)
+    diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
+    diagram.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    simulator.AdvanceTo(2.0)
+    q = plant.GetPositions(plant.GetMyContextFromRoot(context))
+    # The cylinder robot's z joint carries the tip: z_tip - z0 = q_z - q0_z.
+    z = z0 + q[2] - spec.q_nominal[2]
+    if wall > 0.0:
+        force = config.kd_translation * 0.05
+        assert z == pytest.approx(spec.min_tip_height - force / wall, abs=1e-5)
+        assert z > spec.min_tip_height - 0.003
+    else:
+        assert z < spec.min_tip_height - 0.05
+
+
+@pytest.mark.parametrize("remember", [False, True])
+def test_task_space_lost_contact_normal_points_back_to_the_last_contact(remember):
+    """After lift-off the blended task normal is the GP normal alone, or,
+    with ``lost_contact_normal``, blended with the direction from the last
+    contact point to the tip: the push -n then heads back to the object."""
+    plant, spec, _ = cylinder_plant(tip=_TIP)
+    beta = 0.5
+    config = ControllerConfig(measured_normal_weight=beta, lost_contact_normal=remember)
+    controller = TaskSpaceController(
+        plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
+    )
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal.copy()
+    gp = hemisphere_gp()
+    controller.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
+    controller.GetInputPort("has_surface").FixValue(context, [1.0])
+    controller.GetInputPort("direction").FixValue(context, np.zeros(3))
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
+    force = np.array([0.0, -3.0, 0.0])  # in contact, pushed back along -y
+    controller.GetInputPort("contact_force").FixValue(context, force)
+    simulator.AdvanceTo(0.005)  # one update at t = 0
+    x0, _ = tip_jacobian(plant, spec, q)
+    contact = x0 - spec.tip_radius * np.array([0.0, -1.0, 0.0])
+    # Lift-off, the tip moved 2 cm along +x.
+    q_off = q.copy()
+    q_off[0] += 0.02
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q_off, np.zeros(6)])
+    controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    simulator.AdvanceTo(0.015)  # the update at t = 0.01
+    n = np.array(controller.GetOutputPort("surface_normal").Eval(context))
+    x1, _ = tip_jacobian(plant, spec, q_off)
+    n_gp = gp.normal(x1)[0]
+    if remember:
+        m = (x1 - contact) / np.linalg.norm(x1 - contact)
+        # Farther from the contact point than at lift-off (one radius): the
+        # weight has ramped part of the way from beta to 1 over 2 cm
+        # (tasks.recovery_weight).
+        moved = np.linalg.norm(x1 - contact) - spec.tip_radius
+        assert 0.0 < moved < 0.02
+        w = beta + (1 - beta) * moved / 0.02
+        expected = (1 - w) * n_gp + w * m
+        expected /= np.linalg.norm(expected)
+    else:
+        expected = n_gp
+    np.testing.assert_allclose(n, expected, atol=1e-12)

@@ -25,12 +25,17 @@ import numpy as np
 __all__ = [
     "BASIS_SINGULAR_DIRECTION",
     "Task",
+    "blend_normal",
     "contact_velocity_task",
     "force_gate",
+    "height_limit_task",
+    "height_limited_direction",
     "joint_limit_task",
+    "measured_contact_normal",
     "pointing_task",
     "posture_task",
     "projected_reference",
+    "recovery_weight",
     "skew",
     "tangent_basis",
     "tangent_position_task",
@@ -156,6 +161,107 @@ def force_gate(force: float, full_force: float) -> float:
     if not full_force > 0.0:
         raise ValueError(f"full_force must be > 0, got {full_force}")
     return float(np.clip(force / full_force, 0.0, 1.0))
+
+
+def height_limited_direction(
+    d: np.ndarray,
+    z: float,
+    z_min: float | None,
+    z_max: float | None,
+    margin: float,
+) -> np.ndarray:
+    """The strategy's direction d (3,) without its part into a height limit.
+
+    Inside the band ``[z_min, z_min + margin]`` (the band where the
+    height-limit task pulls) a downward ``d_z`` is scaled by
+    ``1 - w``, ``w = clip((z_min + margin - z) / margin, 0, 1)``; mirrored
+    at ``z_max``. The strategy does not know the limits (the paper: "the
+    exploration strategy does not recognize these limits"); without this
+    its direction kept pointing into the limit and the tip crawled against
+    it (a ball on a bowl's inner floor at 1 mm/s), with it the step slides
+    along the limit. Continuous in d and z; d is unchanged outside the
+    bands and where it points away from the limit.
+    """
+    if not margin > 0.0:
+        raise ValueError("margin must be > 0")
+    d = np.array(d, dtype=float).reshape(3)
+    if z_min is not None and d[2] < 0.0:
+        w = min(max((z_min + margin - z) / margin, 0.0), 1.0)
+        d[2] *= 1.0 - w
+    if z_max is not None and d[2] > 0.0:
+        w = min(max((z - (z_max - margin)) / margin, 0.0), 1.0)
+        d[2] *= 1.0 - w
+    return d
+
+
+def measured_contact_normal(
+    x: np.ndarray,
+    force: np.ndarray,
+    last_contact: np.ndarray | None,
+    *,
+    threshold: float,
+    tip_radius: float,
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The measured outward normal at the tip centre x, and the contact point.
+
+    In contact (``|f| > threshold``) the normal is the contact force's
+    direction ``m = f / |f|`` and the contact point is ``p_c = x - r m`` on
+    the tip sphere of radius r. Out of contact the normal continues as
+    ``m = unit(x - p_c)`` from the last contact point: at lift-off that is
+    the last force direction (no jump), and afterwards the contact push
+    along -n (11) heads back to where the object was last felt, round an
+    edge the tip slid off, instead of along a GP normal extrapolated past
+    it. Returns ``(m, p_c)`` (p_c the point to keep), or
+    ``(None, last_contact)`` before any contact or with the tip at p_c.
+    """
+    f = np.asarray(force, dtype=float).reshape(3)
+    x = np.asarray(x, dtype=float).reshape(3)
+    magnitude = float(np.sqrt(f @ f))
+    if magnitude > threshold:
+        m = f / magnitude
+        return m, x - tip_radius * m
+    if last_contact is None:
+        return None, None
+    v = x - np.asarray(last_contact, dtype=float).reshape(3)
+    norm = float(np.sqrt(v @ v))
+    if not norm > 1e-9:
+        return None, last_contact
+    return v / norm, last_contact
+
+
+def recovery_weight(
+    distance: float, *, tip_radius: float, weight: float, ramp: float
+) -> float:
+    """Blend weight of the lost-contact normal: w ramping up to 1 off contact.
+
+    ``distance`` is ``|x - p_c|``, the tip centre's distance from the last
+    contact point: ``tip_radius`` at lift-off, where this returns the
+    in-contact ``weight`` (so the task normal does not jump), rising
+    linearly to 1 over the next ``ramp`` [m]. Far from the object the GP
+    normal is extrapolated and can point anywhere (traced: past a box's far
+    edge it cancelled the way back and the ball stayed off the object for
+    150 s); with weight 1 the push heads straight back to p_c.
+    """
+    if not ramp > 0.0:
+        raise ValueError("ramp must be > 0")
+    s = min(max((float(distance) - tip_radius) / ramp, 0.0), 1.0)
+    return weight + (1.0 - weight) * s
+
+
+def blend_normal(n: np.ndarray, measured: np.ndarray, weight: float) -> np.ndarray:
+    """``unit((1 - w) n + w m)``: a measured normal m blended into n.
+
+    Both unit outward normals (3,), used as given (not normalised again, so
+    the result is bit for bit the blend the controller always computed);
+    ``weight`` w in [0, 1]; where the blend (nearly) vanishes (``m = -n``
+    at w = 1/2) n is kept.
+    """
+    if not 0.0 <= weight <= 1.0:
+        raise ValueError(f"weight must be in [0, 1], got {weight}")
+    n = np.asarray(n, dtype=float).reshape(3)
+    blend = (1.0 - weight) * n + weight * np.asarray(measured, float).reshape(3)
+    norm = float(np.sqrt(blend @ blend))
+    return blend / norm if norm > 1e-6 else n
 
 
 # ---------------------------------------------------------------------------

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from drake_tactile.control.height_wall import height_wall_force, height_wall_torque
 from drake_tactile.control.joint_pd import (
     cartesian_compliant_stiffness,
     compliant_stiffness,
@@ -16,12 +17,12 @@ from drake_tactile.control.limit_force import (
     limit_force_torque,
     limit_force_update,
 )
-from drake_tactile.robots.common import RobotSpec, tip_jacobian
+from drake_tactile.robots.common import RobotSpec, tip_jacobian, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
 
 
 class JointPdLimitForceController(LeafSystem):
-    """u = Kp_hat (q* - q) + Kd (qdot* - qdot) + u_f - tau_g, eqs. (20)-(23).
+    """u = Kp_hat (q* - q) + Kd (qdot* - qdot) + u_f + u_w - tau_g, eqs. (20)-(23).
 
     - Kp_hat = P Kp_base P with P = I - gamma p p^T / p^T p and
       p = J_pos^T n_F (21)-(23): compliance toward the object. Only the
@@ -35,6 +36,10 @@ class JointPdLimitForceController(LeafSystem):
       (low-passed when ``limit_force_filter_time`` > 0), pulls
       the tip back along the measured contact normal while the force
       exceeds ``force_limit``; it is zero in free space, so nothing switches.
+    - u_w is the optional virtual wall on the tip height
+      (``config.height_wall_stiffness`` > 0, control/height_wall.py): a
+      vertical spring-damper at the spec's ``min_tip_height`` /
+      ``max_tip_height`` that the compliance projector does not weaken.
     - tau_g cancels gravity on the robot when ``spec`` asks the controller to
       compensate it (the cylinder robot); the PR2's counterbalance is a
       separate system.
@@ -83,6 +88,9 @@ class JointPdLimitForceController(LeafSystem):
             proportional_gain=config.limit_force_proportional_gain,
         )
         self._dt = float(time_step)
+        self._wall = config.height_wall_stiffness > 0.0 and (
+            spec.min_tip_height is not None or spec.max_tip_height is not None
+        )
 
         n = self._nq + self._nv
         self._robot_state = self.DeclareVectorInputPort("robot_state", n)
@@ -135,7 +143,10 @@ class JointPdLimitForceController(LeafSystem):
         desired = self._desired_state.Eval(context)
         q, v = state[: self._nq], state[self._nq :]
         plant, ctx = self._plant, self._plant_context
-        J = tip_jacobian(plant, ctx, self._tip_frame, q)
+        if self._wall:
+            x, J = tip_kinematics(plant, ctx, self._tip_frame, q)
+        else:
+            J = tip_jacobian(plant, ctx, self._tip_frame, q)
         normal = self._surface_normal.Eval(context)
         if self._config.compliance_mode == "cartesian":
             kp_hat = cartesian_compliant_stiffness(
@@ -153,6 +164,18 @@ class JointPdLimitForceController(LeafSystem):
         kd = self._kd
         if self._spec.cartesian_damping is not None:
             kd = self._kd_matrix + self._spec.cartesian_damping * (J.T @ J)
+        if self._wall:
+            spec = self._spec
+            f_wall = height_wall_force(
+                float(x[2]),
+                float(J[2] @ v),
+                z_min=spec.min_tip_height,
+                z_max=spec.max_tip_height,
+                stiffness=self._config.height_wall_stiffness,
+                damping=self._config.height_wall_damping,
+                margin=spec.height_limit_margin,
+            )
+            u_f = u_f + height_wall_torque(f_wall, J)
         tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f)
         if self._spec.controller_gravity_compensation:
             tau -= plant.CalcGravityGeneralizedForces(ctx)

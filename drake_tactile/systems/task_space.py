@@ -9,17 +9,25 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_tactile.control.ik import solve_ik
 from drake_tactile.control.tasks import (
+    blend_normal,
     contact_velocity_task,
     force_gate,
     height_limit_task,
+    height_limited_direction,
     joint_limit_task,
+    measured_contact_normal,
     pointing_task,
     posture_task,
     projected_reference,
+    recovery_weight,
     tangent_position_task,
 )
 from drake_tactile.robots.common import RobotSpec, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
+
+# Distance past lift-off over which the lost-contact normal takes over the
+# task normal entirely (tasks.recovery_weight) [m].
+RECOVERY_RAMP = 0.02
 
 
 class TaskSpaceController(LeafSystem):
@@ -36,9 +44,15 @@ class TaskSpaceController(LeafSystem):
     - a posture task (the paper's regulariser, y_ref = q0);
     - the robot's optional pointing, joint-limit and tip-height-limit tasks.
 
-    With ``measured_normal_weight`` > 0, the measured contact normal (the
-    direction of the contact force, above ``contact_threshold``) is blended
-    into n_F while in contact (off by default: the paper's pure GP tasks).
+    With ``measured_normal_weight`` w > 0, a measured normal m is blended
+    into n_F, unit((1 - w) n_F + w m) (off by default: the paper's pure GP
+    tasks): in contact (force above ``contact_threshold``) the contact
+    force's direction; after lift-off, with ``lost_contact_normal``, the
+    direction from the last measured contact point to the tip centre
+    (``tasks.measured_contact_normal``), so m does not jump at lift-off and
+    the push heads back to where the object was last felt. With
+    ``slide_along_height_limits`` the strategy's direction loses its part
+    into a height limit inside the limit's band.
 
     Before the first contact (``has_surface`` = 0) n_F is undefined; the
     controller then pushes along ``approach_direction``, the only prior the
@@ -98,6 +112,8 @@ class TaskSpaceController(LeafSystem):
         x0 = np.concatenate([spec.q_nominal, np.zeros(self._nv)])
         self._desired = self.DeclareDiscreteState(x0)
         self._normal = self.DeclareDiscreteState(-self._approach)
+        # [the last measured contact point (3), 1 once there is one]
+        self._last_contact = self.DeclareDiscreteState(np.zeros(4))
         self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
         self.DeclareStateOutputPort("desired_state", self._desired)
         self.DeclareStateOutputPort("surface_normal", self._normal)
@@ -124,12 +140,42 @@ class TaskSpaceController(LeafSystem):
                 n = g
             f = self._contact_force.Eval(context)
             force = float(np.linalg.norm(f))
-            beta = c.measured_normal_weight
-            if beta > 0 and force > self._contact_threshold:
-                blend = (1.0 - beta) * n + beta * (f / force)
-                if np.linalg.norm(blend) > 1e-6:
-                    n = blend / np.linalg.norm(blend)
-            step = force_gate(force, c.gate_force) * self._direction.Eval(context)
+            if c.measured_normal_weight > 0:
+                kept = context.get_discrete_state(self._last_contact).get_value()
+                remembered = c.lost_contact_normal and kept[3] > 0.5
+                measured, point = measured_contact_normal(
+                    x,
+                    f,
+                    kept[:3] if remembered else None,
+                    threshold=self._contact_threshold,
+                    tip_radius=spec.tip_radius,
+                )
+                if point is not None:
+                    discrete_state.get_mutable_vector(self._last_contact).SetFromVector(
+                        np.append(point, 1.0)
+                    )
+                weight = c.measured_normal_weight
+                if measured is not None and force <= self._contact_threshold:
+                    # Off contact: lean on the way back as the tip moves off.
+                    weight = recovery_weight(
+                        float(np.linalg.norm(x - point)),
+                        tip_radius=spec.tip_radius,
+                        weight=weight,
+                        ramp=RECOVERY_RAMP,
+                    )
+                if measured is not None:
+                    n = blend_normal(n, measured, weight)
+            direction = self._direction.Eval(context)
+            limited = spec.min_tip_height is not None or spec.max_tip_height is not None
+            if c.slide_along_height_limits and limited:
+                direction = height_limited_direction(
+                    direction,
+                    float(x[2]),
+                    spec.min_tip_height,
+                    spec.max_tip_height,
+                    spec.height_limit_margin,
+                )
+            step = force_gate(force, c.gate_force) * direction
         else:
             n = -self._approach
 
