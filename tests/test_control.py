@@ -34,7 +34,6 @@ from drake_tactile.control.tasks import (
     pointing_task,
     posture_task,
     projected_reference,
-    recovery_weight,
     tangent_basis,
     tangent_position_task,
     tangent_projector,
@@ -780,14 +779,3 @@ def test_height_limited_direction_slides_along_the_limit():
     np.testing.assert_allclose(edge, d, atol=1e-8)
     # The input is not modified.
     assert d[2] == -0.03
-
-
-def test_recovery_weight_ramps_from_the_blend_weight_to_one():
-    kw = dict(tip_radius=0.03, weight=0.5, ramp=0.02)
-    assert recovery_weight(0.03, **kw) == 0.5  # at lift-off: no jump
-    assert recovery_weight(0.02, **kw) == 0.5
-    assert recovery_weight(0.04, **kw) == pytest.approx(0.75)
-    assert recovery_weight(0.05, **kw) == 1.0
-    assert recovery_weight(0.5, **kw) == 1.0
-    with pytest.raises(ValueError, match="ramp"):
-        recovery_weight(0.04, tip_radius=0.03, weight=0.5, ramp=0.0)

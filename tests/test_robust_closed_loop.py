@@ -1,7 +1,14 @@
-"""The cylinder robot in closed loop on a case no scenario ships: an
-ellipsoid placed, turned and scaled as sweeps/robust_cylinder.yaml draws
-it (case ellipsoid_greedy_s2: offset (-0.4, 1.4, 2.4) cm, yaw 6.24 rad,
-scale 1.15), for 1.5 m of travel."""
+"""Each robot in closed loop on a case no scenario ships, 1.5 m of travel.
+
+- The cylinder robot: an ellipsoid placed, turned and scaled as
+  sweeps/robust_cylinder.yaml draws it (case ellipsoid_greedy_s2: offset
+  (-0.4, 1.4, 2.4) cm, yaw 6.24 rad, scale 1.15).
+- The PR2 with the object-agnostic set of sweeps/robust_pr2_unseen.yaml
+  (start, height limits and extraction box from the table and the arm's
+  reach; the height wall, the lost-contact normal, sliding along the
+  limits): a salad bowl 27.6 x 8.2 cm (bowl 2 of the sweep scaled 0.92),
+  moved and turned (case salad_bowl2_greedy_s2).
+"""
 
 import pytest
 
@@ -28,4 +35,28 @@ def test_cylinder_robot_on_an_unseen_placement_and_size(tmp_path):
     assert summary["contact_fraction"] >= 0.9
     assert summary["max_contact_force_n"] <= 1.5 * limit
     assert summary["final_uncertainty"] < 0.6 * u[0]
+    assert summary["travel_m"] >= 1.5
+
+
+@pytest.mark.slow
+def test_pr2_on_an_unseen_bowl_with_nothing_taken_from_it(tmp_path):
+    spec, base = load_sweep_spec("robust_pr2_unseen")
+    case = next(
+        c for c in expand_cases(spec, base) if c.case_id == "salad_bowl2_greedy_s2"
+    )
+    assert case.scale != 1.0 and case.yaw != 0.0  # not a shipped object
+    scenario = override_scenario(
+        load_scenario(case.scenario_yaml), ["stop.max_travel=1.5"]
+    )
+    assert scenario.controller.height_wall_stiffness > 0
+    record = run(scenario, tmp_path, progress=False)
+    summary = record["summary"]
+    limit = scenario.controller.force_limit
+    u = [s["uncertainty"] for s in record["samples"] if s["uncertainty"] is not None]
+    # Measured (2026-12-16): contact 93 %, largest force 3.70 N, U 2.89 ->
+    # 0.062, 41.6 s simulated; the same case's 3 m run in the sweep kept
+    # contact 96 % at 3.92 N, U 1.39 at 1 m -> 0.034.
+    assert summary["contact_fraction"] >= 0.9
+    assert summary["max_contact_force_n"] <= 1.5 * limit
+    assert summary["final_uncertainty"] < 0.2 * u[0]
     assert summary["travel_m"] >= 1.5

@@ -1515,13 +1515,7 @@ def test_task_space_lost_contact_normal_points_back_to_the_last_contact(remember
     n_gp = gp.normal(x1)[0]
     if remember:
         m = (x1 - contact) / np.linalg.norm(x1 - contact)
-        # Farther from the contact point than at lift-off (one radius): the
-        # weight has ramped part of the way from beta to 1 over 2 cm
-        # (tasks.recovery_weight).
-        moved = np.linalg.norm(x1 - contact) - spec.tip_radius
-        assert 0.0 < moved < 0.02
-        w = beta + (1 - beta) * moved / 0.02
-        expected = (1 - w) * n_gp + w * m
+        expected = (1 - beta) * n_gp + beta * m
         expected /= np.linalg.norm(expected)
     else:
         expected = n_gp

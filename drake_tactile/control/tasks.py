@@ -35,7 +35,6 @@ __all__ = [
     "pointing_task",
     "posture_task",
     "projected_reference",
-    "recovery_weight",
     "skew",
     "tangent_basis",
     "tangent_position_task",
@@ -227,25 +226,6 @@ def measured_contact_normal(
     if not norm > 1e-9:
         return None, last_contact
     return v / norm, last_contact
-
-
-def recovery_weight(
-    distance: float, *, tip_radius: float, weight: float, ramp: float
-) -> float:
-    """Blend weight of the lost-contact normal: w ramping up to 1 off contact.
-
-    ``distance`` is ``|x - p_c|``, the tip centre's distance from the last
-    contact point: ``tip_radius`` at lift-off, where this returns the
-    in-contact ``weight`` (so the task normal does not jump), rising
-    linearly to 1 over the next ``ramp`` [m]. Far from the object the GP
-    normal is extrapolated and can point anywhere (traced: past a box's far
-    edge it cancelled the way back and the ball stayed off the object for
-    150 s); with weight 1 the push heads straight back to p_c.
-    """
-    if not ramp > 0.0:
-        raise ValueError("ramp must be > 0")
-    s = min(max((float(distance) - tip_radius) / ramp, 0.0), 1.0)
-    return weight + (1.0 - weight) * s
 
 
 def blend_normal(n: np.ndarray, measured: np.ndarray, weight: float) -> np.ndarray:

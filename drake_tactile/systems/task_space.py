@@ -19,15 +19,10 @@ from drake_tactile.control.tasks import (
     pointing_task,
     posture_task,
     projected_reference,
-    recovery_weight,
     tangent_position_task,
 )
 from drake_tactile.robots.common import RobotSpec, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
-
-# Distance past lift-off over which the lost-contact normal takes over the
-# task normal entirely (tasks.recovery_weight) [m].
-RECOVERY_RAMP = 0.02
 
 
 class TaskSpaceController(LeafSystem):
@@ -154,17 +149,8 @@ class TaskSpaceController(LeafSystem):
                     discrete_state.get_mutable_vector(self._last_contact).SetFromVector(
                         np.append(point, 1.0)
                     )
-                weight = c.measured_normal_weight
-                if measured is not None and force <= self._contact_threshold:
-                    # Off contact: lean on the way back as the tip moves off.
-                    weight = recovery_weight(
-                        float(np.linalg.norm(x - point)),
-                        tip_radius=spec.tip_radius,
-                        weight=weight,
-                        ramp=RECOVERY_RAMP,
-                    )
                 if measured is not None:
-                    n = blend_normal(n, measured, weight)
+                    n = blend_normal(n, measured, c.measured_normal_weight)
             direction = self._direction.Eval(context)
             limited = spec.min_tip_height is not None or spec.max_tip_height is not None
             if c.slide_along_height_limits and limited:
