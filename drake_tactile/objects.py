@@ -1235,12 +1235,12 @@ class MeshObject(GroundTruthObject):
     The file's coordinates are the object frame; ``position`` translates it
     into the world.  ``support_height`` (world z, or ``None``) declares the
     plane it stands on; triangles lying in that plane (within 10 um) and
-    facing down form the support face.  An inward-oriented file is flipped.
+    facing down form the support face.
     ``scale`` multiplies the file's coordinates (about the object frame's
     origin) before anything else.
 
     Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a
-    mesh that is not watertight and consistently oriented.
+    mesh that is not watertight and consistently oriented, or inside-out.
     """
 
     name = "mesh"
@@ -1255,7 +1255,14 @@ class MeshObject(GroundTruthObject):
         V, F = geometry.load_mesh(self.path)
         V = V * self.scale
         geometry.check_watertight(F, what=f"mesh {self.path}")
-        mesh = geometry.TriangleMesh(V, F).oriented_outward()
+        mesh = geometry.TriangleMesh(V, F)
+        if mesh.volume < 0:
+            # Refused rather than repaired: a file whose faces all point
+            # inward is more likely a wrong export than an intent.
+            raise ValueError(
+                f"mesh {self.path} is inside-out (its faces point inward, "
+                "negative volume); reverse the order of every face's vertices"
+            )
         self._mesh = mesh
         if support_height is None:
             self._support_height = None

@@ -128,6 +128,16 @@ def test_unknown_object_is_refused(tmp_path, capsys):
         ("", "mesh"),
         # One face missing: not watertight.
         ("\n".join(BOX_OBJ.splitlines()[:-1]) + "\n", "watertight"),
+        # Every face reversed: inside-out.
+        (
+            "".join(
+                f"f {' '.join(line.split()[:0:-1])}\n"
+                if line[0] == "f"
+                else line + "\n"
+                for line in BOX_OBJ.splitlines()
+            ),
+            "inside-out",
+        ),
     ],
 )
 def test_bad_mesh_files_are_refused(tmp_path, capsys, content, fragment):

@@ -493,11 +493,15 @@ def test_mesh_object_support_face(tmp_path):
     np.testing.assert_allclose(m.signed_distance(P), b.signed_distance(P), atol=1e-12)
 
 
-def test_inward_mesh_is_flipped(tmp_path):
+def test_inside_out_mesh_is_refused(tmp_path):
     V, F = Sphere(0.1).triangle_mesh(2e-3)
+    assert MeshObject(G.write_obj(tmp_path / "out.obj", V, F)).signed_distance(
+        [0.0, 0.0, 0.0]
+    )[0] < -0.09
     p = G.write_obj(tmp_path / "inv.obj", V, F[:, ::-1])
-    m = MeshObject(p)
-    assert m.signed_distance([0.0, 0.0, 0.0])[0] < 0
+    with pytest.raises(ValueError, match="inside-out") as info:
+        MeshObject(p)
+    assert "\n" not in str(info.value)
 
 
 def test_missing_mesh_file(tmp_path):

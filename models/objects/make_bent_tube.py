@@ -50,9 +50,10 @@ def bent_tube_mesh(spacing: float = SPACING):
     sd = bent_tube_signed_distance(grid.reshape(-1, 3)).reshape(grid.shape[:3])
     V, F, _, _ = marching_cubes(sd, level=0.0, spacing=(spacing,) * 3)
     V = V + lower
-    # marching_cubes orients triangles toward the increasing values (outside)
-    # with the opposite winding of ours: flip to counter-clockwise outside.
-    return V, F[:, ::-1].copy()
+    # With gradient_direction "descent" (the default) marching_cubes winds
+    # the triangles counter-clockwise seen from the larger values, here the
+    # outside (checked: the mesh's volume is positive).
+    return V, F
 
 
 def main() -> None:
