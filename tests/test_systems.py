@@ -857,12 +857,17 @@ _TIP = np.array([0.1 * math.cos(0.3) + 0.02, 0.1 * math.sin(0.3), 0.01])
 
 
 def task_space_sim(
-    has_surface, direction, force, q_rot=(0.1, -0.2, 0.3), spec_changes=None
+    has_surface,
+    direction,
+    force,
+    q_rot=(0.1, -0.2, 0.3),
+    spec_changes=None,
+    config=None,
 ):
     plant, spec, _ = cylinder_plant(tip=_TIP)
     if spec_changes:
         spec = dataclasses.replace(spec, **spec_changes)
-    config = ControllerConfig()
+    config = config or ControllerConfig()
     controller = TaskSpaceController(
         plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
     )
@@ -1520,3 +1525,25 @@ def test_task_space_lost_contact_normal_points_back_to_the_last_contact(remember
     else:
         expected = n_gp
     np.testing.assert_allclose(n, expected, atol=1e-12)
+
+
+def test_the_height_wall_replaces_the_ik_height_task():
+    """Below its band the IK's height-limit task moves q*; with the joint
+    controller's wall on, the task is left out and q*, qdot* are those of a
+    robot without height limits."""
+    d = np.array([0.02, 0.0, -0.01])
+    force = 3.0 * np.array([0.6, 0.0, 0.8])
+    z = _TIP[2]
+    low = {"min_tip_height": z + 0.005}  # the tip 1.5 cm below the band's top
+    free = task_space_sim(1.0, d, force)
+    limited = task_space_sim(1.0, d, force, spec_changes=low)
+    walled = task_space_sim(
+        1.0,
+        d,
+        force,
+        spec_changes=low,
+        config=ControllerConfig(height_wall_stiffness=2000.0),
+    )
+    assert np.abs(limited[5] - free[5]).max() > 1e-4  # the task acts
+    np.testing.assert_array_equal(walled[5], free[5])
+    np.testing.assert_array_equal(walled[6], free[6])

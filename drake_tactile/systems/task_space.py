@@ -47,7 +47,9 @@ class TaskSpaceController(LeafSystem):
     (``tasks.measured_contact_normal``), so m does not jump at lift-off and
     the push heads back to where the object was last felt. With
     ``slide_along_height_limits`` the strategy's direction loses its part
-    into a height limit inside the limit's band.
+    into a height limit inside the limit's band. With the joint controller's
+    height wall on (``height_wall_stiffness`` > 0) the IK's height-limit
+    task is left out: the wall holds the limits.
 
     Before the first contact (``has_surface`` = 0) n_F is undefined; the
     controller then pushes along ``approach_direction``, the only prior the
@@ -126,6 +128,7 @@ class TaskSpaceController(LeafSystem):
         qc = q[cols]
 
         exploring = self._has_surface.Eval(context)[0] > 0.5
+        limited = spec.min_tip_height is not None or spec.max_tip_height is not None
         n = context.get_discrete_state(self._normal).get_value().copy()
         step = np.zeros(3)
         if exploring:
@@ -152,7 +155,6 @@ class TaskSpaceController(LeafSystem):
                 if measured is not None:
                     n = blend_normal(n, measured, c.measured_normal_weight)
             direction = self._direction.Eval(context)
-            limited = spec.min_tip_height is not None or spec.max_tip_height is not None
             if c.slide_along_height_limits and limited:
                 direction = height_limited_direction(
                     direction,
@@ -189,7 +191,13 @@ class TaskSpaceController(LeafSystem):
                     spec.joint_limit_weight,
                 )
             )
-        if spec.min_tip_height is not None or spec.max_tip_height is not None:
+        if limited and not c.height_wall_stiffness > 0:
+            # With the joint controller's 1 kHz wall the limits are held
+            # there; the IK's limit task is left out. Beside the wall it
+            # cancelled the push back to an object the ball had lost: past a
+            # pot's far edge, the arm stretched, raising the ball meant
+            # straightening the elbow against its limit while the push bent
+            # it, and the ball stood still for 180 s (docs/decisions.md).
             tasks.append(
                 height_limit_task(
                     x,
