@@ -220,10 +220,13 @@ class ControllerConfig:
     slide_along_height_limits: bool = False
     # A virtual wall at robot.min_tip_height / max_tip_height in the 1 kHz
     # joint controller, outside the compliance projector
-    # (control/height_wall.py), in place of the IK's height-limit task:
-    # stiffness [N/m] (0 = off: the IK task), damping [N s/m].
+    # (control/height_wall.py): stiffness [N/m] (0 = off), damping [N s/m].
     height_wall_stiffness: float = 0.0
     height_wall_damping: float = 50.0
+    # With the wall on, leave the IK's height-limit task out (the wall alone
+    # holds the limits). Measured on robust_pr2_unseen: more contact and U,
+    # but larger force peaks (docs/results.md); off in every shipped file.
+    height_wall_only: bool = False
 
 
 @dc.dataclass

@@ -1527,23 +1527,22 @@ def test_task_space_lost_contact_normal_points_back_to_the_last_contact(remember
     np.testing.assert_allclose(n, expected, atol=1e-12)
 
 
-def test_the_height_wall_replaces_the_ik_height_task():
+def test_height_wall_only_leaves_the_ik_height_task_out():
     """Below its band the IK's height-limit task moves q*; with the joint
-    controller's wall on, the task is left out and q*, qdot* are those of a
-    robot without height limits."""
+    controller's wall on and ``height_wall_only`` the task is left out and
+    q*, qdot* are those of a robot without height limits."""
     d = np.array([0.02, 0.0, -0.01])
     force = 3.0 * np.array([0.6, 0.0, 0.8])
     z = _TIP[2]
     low = {"min_tip_height": z + 0.005}  # the tip 1.5 cm below the band's top
     free = task_space_sim(1.0, d, force)
     limited = task_space_sim(1.0, d, force, spec_changes=low)
-    walled = task_space_sim(
-        1.0,
-        d,
-        force,
-        spec_changes=low,
-        config=ControllerConfig(height_wall_stiffness=2000.0),
-    )
+    wall = ControllerConfig(height_wall_stiffness=2000.0)
+    beside = task_space_sim(1.0, d, force, spec_changes=low, config=wall)
+    wall_only = dataclasses.replace(wall, height_wall_only=True)
+    walled = task_space_sim(1.0, d, force, spec_changes=low, config=wall_only)
+    # By default the wall joins the IK task; height_wall_only drops the task.
+    np.testing.assert_array_equal(beside[5], limited[5])
     assert np.abs(limited[5] - free[5]).max() > 1e-4  # the task acts
     np.testing.assert_array_equal(walled[5], free[5])
     np.testing.assert_array_equal(walled[6], free[6])

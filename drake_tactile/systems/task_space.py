@@ -47,9 +47,9 @@ class TaskSpaceController(LeafSystem):
     (``tasks.measured_contact_normal``), so m does not jump at lift-off and
     the push heads back to where the object was last felt. With
     ``slide_along_height_limits`` the strategy's direction loses its part
-    into a height limit inside the limit's band. With the joint controller's
-    height wall on (``height_wall_stiffness`` > 0) the IK's height-limit
-    task is left out: the wall holds the limits.
+    into a height limit inside the limit's band. With ``height_wall_only``
+    (and the joint controller's height wall on) the IK's height-limit task
+    is left out: the wall alone holds the limits.
 
     Before the first contact (``has_surface`` = 0) n_F is undefined; the
     controller then pushes along ``approach_direction``, the only prior the
@@ -191,13 +191,13 @@ class TaskSpaceController(LeafSystem):
                     spec.joint_limit_weight,
                 )
             )
-        if limited and not c.height_wall_stiffness > 0:
-            # With the joint controller's 1 kHz wall the limits are held
-            # there; the IK's limit task is left out. Beside the wall it
-            # cancelled the push back to an object the ball had lost: past a
-            # pot's far edge, the arm stretched, raising the ball meant
-            # straightening the elbow against its limit while the push bent
-            # it, and the ball stood still for 180 s (docs/decisions.md).
+        if limited and not (c.height_wall_only and c.height_wall_stiffness > 0):
+            # With height_wall_only the joint controller's 1 kHz wall holds
+            # the limits alone. Beside the wall this task cancelled the push
+            # back to an object the ball had lost: past a pot's far edge, the
+            # arm stretched, raising the ball meant straightening the elbow
+            # against its limit while the push bent it, and the ball stood
+            # still for 180 s (docs/decisions.md).
             tasks.append(
                 height_limit_task(
                     x,
