@@ -17,20 +17,27 @@ from drake_tactile.scenario import load_scenario, override_scenario
 from drake_tactile.sweep import expand_cases, load_sweep_spec
 
 
-@pytest.mark.slow
-def test_cylinder_robot_on_an_unseen_placement_and_size(tmp_path):
-    spec, base = load_sweep_spec("robust_cylinder")
-    case = next(
-        c for c in expand_cases(spec, base) if c.case_id == "ellipsoid_greedy_s2"
-    )
+def run_sweep_case(sweep: str, case_id: str, out, travel: float = 1.5):
+    """One case of a shipped sweep, as the sweep draws it, cut to ``travel``.
+
+    Returns the scenario, the run's summary and its U samples."""
+    spec, base = load_sweep_spec(sweep)
+    case = next(c for c in expand_cases(spec, base) if c.case_id == case_id)
     assert case.scale != 1.0 and case.yaw != 0.0  # not a shipped object
     scenario = override_scenario(
-        load_scenario(case.scenario_yaml), ["stop.max_travel=1.5"]
+        load_scenario(case.scenario_yaml), [f"stop.max_travel={travel}"]
     )
-    record = run(scenario, tmp_path, progress=False)
-    summary = record["summary"]
-    limit = scenario.controller.force_limit
+    record = run(scenario, out, progress=False)
     u = [s["uncertainty"] for s in record["samples"] if s["uncertainty"] is not None]
+    return scenario, record["summary"], u
+
+
+@pytest.mark.slow
+def test_cylinder_robot_on_an_unseen_placement_and_size(tmp_path):
+    scenario, summary, u = run_sweep_case(
+        "robust_cylinder", "ellipsoid_greedy_s2", tmp_path
+    )
+    limit = scenario.controller.force_limit
     # Measured (2026-12-16): contact 100 %, largest force 3.05 N, U 2.83 -> 1.31.
     assert summary["contact_fraction"] >= 0.9
     assert summary["max_contact_force_n"] <= 1.5 * limit
@@ -40,19 +47,11 @@ def test_cylinder_robot_on_an_unseen_placement_and_size(tmp_path):
 
 @pytest.mark.slow
 def test_pr2_on_an_unseen_bowl_with_nothing_taken_from_it(tmp_path):
-    spec, base = load_sweep_spec("robust_pr2_unseen")
-    case = next(
-        c for c in expand_cases(spec, base) if c.case_id == "salad_bowl2_greedy_s2"
-    )
-    assert case.scale != 1.0 and case.yaw != 0.0  # not a shipped object
-    scenario = override_scenario(
-        load_scenario(case.scenario_yaml), ["stop.max_travel=1.5"]
+    scenario, summary, u = run_sweep_case(
+        "robust_pr2_unseen", "salad_bowl2_greedy_s2", tmp_path
     )
     assert scenario.controller.height_wall_stiffness > 0
-    record = run(scenario, tmp_path, progress=False)
-    summary = record["summary"]
     limit = scenario.controller.force_limit
-    u = [s["uncertainty"] for s in record["samples"] if s["uncertainty"] is not None]
     # Measured (2026-12-16): contact 93 %, largest force 3.70 N, U 2.89 ->
     # 0.062, 41.6 s simulated; the same case's 3 m run in the sweep kept
     # contact 96 % at 3.92 N, U 1.39 at 1 m -> 0.034.
