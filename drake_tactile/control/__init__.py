@@ -1,7 +1,9 @@
 """Pure numpy task-space control math of the paper's section V.
 
-``tasks`` (11)-(16), ``ik`` (17)-(19), ``joint_pd`` (20)-(23) and
-``limit_force`` (V-C); see docs/controller.md.
+``tasks`` (11)-(16), ``ik`` (17)-(19), ``joint_pd`` (20)-(23),
+``limit_force`` (V-C) and ``height_wall`` (a 1 kHz limit outside the
+compliance projector, docs/controller.md section 7); see
+docs/controller.md.
 """
 
 from drake_tactile.control.ik import solve_ik
