@@ -202,8 +202,8 @@ class TriangleMesh:
     ``TriangleMesh(vertices, faces, require_watertight=False)``.  With
     ``require_watertight`` a mesh that is not closed and consistently oriented
     raises ``ValueError``.  Signed distance needs a watertight mesh; it is
-    negative inside (for an inward-oriented mesh the sign flips -- orient it
-    with :meth:`oriented_outward` first).  The libigl AABB tree is built on
+    negative inside (for an inward-oriented mesh, negative ``volume``, the sign
+    flips; ``MeshObject`` refuses such files).  The libigl AABB tree is built on
     the first query and kept.
     """
 
@@ -251,12 +251,6 @@ class TriangleMesh:
             return np.full((2, 3), np.nan)
         used = self.vertices[np.unique(self.faces)]
         return np.stack([used.min(axis=0), used.max(axis=0)])
-
-    def oriented_outward(self) -> TriangleMesh:
-        """This mesh, or a copy with flipped faces if its volume is negative."""
-        if self.volume >= 0:
-            return self
-        return TriangleMesh(self.vertices, self.faces[:, ::-1])
 
     def sample(self, n: int, rng: np.random.Generator, *, return_faces=False):
         return sample_triangles(

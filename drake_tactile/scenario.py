@@ -207,9 +207,9 @@ class ControllerConfig:
     limit_force_filter_time: float = 0.0
     # IK / task-space controller period [s] (the paper: 100 Hz).
     period: float = 0.01
-    # Three options for exploring objects the scenario knows nothing about
-    # (issue 12; docs/controller.md, "Objects it has not seen"); all off in
-    # the shipped scenarios, which their tests pin.
+    # Options for exploring objects the scenario knows nothing about
+    # (issue 12; docs/controller.md section 7); all off in the shipped
+    # scenarios, which their tests pin; on in sweeps/robust_pr2_unseen.yaml.
     # After lift-off, the measured normal of the blend (measured_normal_weight)
     # continues as the direction from the last contact point to the tip, so
     # the push heads back to where the object was felt (tasks.

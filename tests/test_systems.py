@@ -1475,8 +1475,7 @@ def test_height_wall_holds_the_tip_where_the_compliance_gives_way(wall):
     diagram.GetInputPort("contact_force").FixValue(context, np.zeros(3))
     simulator.AdvanceTo(2.0)
     q = plant.GetPositions(plant.GetMyContextFromRoot(context))
-    # The cylinder robot's z joint carries the tip: z_tip - z0 = q_z - q0_z.
-    z = z0 + q[2] - spec.q_nominal[2]
+    z = q[2]  # the cylinder robot's z joint is the tip height
     if wall > 0.0:
         force = config.kd_translation * 0.05
         assert z == pytest.approx(spec.min_tip_height - force / wall, abs=1e-5)

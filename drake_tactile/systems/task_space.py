@@ -109,7 +109,8 @@ class TaskSpaceController(LeafSystem):
         x0 = np.concatenate([spec.q_nominal, np.zeros(self._nv)])
         self._desired = self.DeclareDiscreteState(x0)
         self._normal = self.DeclareDiscreteState(-self._approach)
-        # [the last measured contact point (3), 1 once there is one]
+        # [the last measured contact point (3), 1 once there is one]; kept
+        # for lost_contact_normal only.
         self._last_contact = self.DeclareDiscreteState(np.zeros(4))
         self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
         self.DeclareStateOutputPort("desired_state", self._desired)
@@ -148,7 +149,7 @@ class TaskSpaceController(LeafSystem):
                     threshold=self._contact_threshold,
                     tip_radius=spec.tip_radius,
                 )
-                if point is not None:
+                if point is not None and c.lost_contact_normal:
                     discrete_state.get_mutable_vector(self._last_contact).SetFromVector(
                         np.append(point, 1.0)
                     )
