@@ -512,3 +512,29 @@ def test_gp_estimator_in_your_own_diagram_app():
     # Measured: U 0.11, median 0.05 cm, max 0.39 cm.
     assert 0.0 < u < 0.3
     assert median < 0.2 and worst < 1.0
+
+
+def test_controllers_in_your_own_diagram_app():
+    """apps/controllers_in_your_diagram.py as a user runs it: the cylinder
+    robot, the sensor, the GP and the two controllers in the user's diagram,
+    steered by a constant +x. The tip meets the box's -y face when its
+    centre, moving at the push speed from y = -0.35, reaches y = -0.27, keeps
+    contact while sliding, and the limit-force law holds the push near the
+    3 N limit."""
+    app = ROOT / "apps" / "controllers_in_your_diagram.py"
+    proc = _app(app, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout
+    t0 = float(re.search(r"first contact at ([0-9.]+) s", text).group(1))
+    contact = float(re.search(r"first touch: ([0-9.]+) %", text).group(1))
+    force, limit = map(
+        float, re.search(r"touch: ([0-9.]+) N \(limit ([0-9.]+) N\)", text).groups()
+    )
+    slid = float(re.search(r"slid along \+x: (-?[0-9.]+) cm", text).group(1))
+    # By hand: (-0.25 - 0.02 - (-0.35)) / 0.05 = 1.6 s (measured 1.63).
+    assert t0 == pytest.approx(1.6, abs=0.1)
+    # Measured: contact 100 %, largest force 3.03 N, 21.1 cm along +x.
+    assert limit == 3.0
+    assert contact > 90.0
+    assert 0.8 * limit < force < 1.5 * limit
+    assert 10.0 < slid < 30.0
