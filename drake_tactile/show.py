@@ -6,6 +6,9 @@
   variance, red high, blue low, as during the run) beside the true object
   (moved aside along +x by its extent plus a margin, grey), and the
   tactile points on the learned one (on-surface dark, free-space light);
+- the variance legend (``/legend``: the colour bar from blue, 0, to red,
+  the prior variance 1/l, its text, and a black mark at the learned
+  surface's largest variance), as during the run;
 - the run's ``meshcat.html`` recording, replayable offline, over a small
   HTTP server (when the run was made with Meshcat).
 
@@ -60,7 +63,13 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
     from pydrake.geometry import Meshcat, MeshcatParams, Rgba
     from pydrake.perception import BaseField, Fields, PointCloud
 
-    from drake_tactile.systems.visualizer import variance_colors
+    from drake_tactile.systems.visualizer import (
+        LEGEND,
+        draw_variance_legend,
+        legend_frame,
+        mark_pose,
+        variance_colors,
+    )
 
     run_dir = Path(run_dir)
     scenario = _scenario(run_dir)
@@ -100,7 +109,16 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
         meshcat.SetObject(f"{PREFIX}/{name}", cloud, point_size=0.006, rgba=rgba)
     centre = 0.5 * (lower + upper) + 0.5 * aside
     size = float(np.max(upper - lower)) + float(aside[0])
-    meshcat.SetCameraPose(centre + size * np.array([0.1, -1.3, 0.8]), centre)
+    camera = (centre + size * np.array([0.1, -1.3, 0.8]), centre)
+    meshcat.SetCameraPose(*camera)
+    prior = 1.0 / scenario.gp.length_scale
+    frame = legend_frame(lower, upper + aside, *camera)
+    draw_variance_legend(meshcat, frame, prior)
+    if not mesh.is_empty:
+        meshcat.SetTransform(
+            f"{LEGEND}/max", mark_pose(frame, prior, float(np.max(mesh.variance)))
+        )
+        meshcat.SetProperty(f"{LEGEND}/max", "visible", True)
 
     url, server = None, None
     if (run_dir / "meshcat.html").exists():

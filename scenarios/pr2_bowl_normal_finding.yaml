@@ -63,3 +63,12 @@ gp:
 stop:
   max_travel: 3.0
   max_sim_time: 200.0
+viewer:
+  # In front of the robot (+x, the bowl's side away from the shoulder) and
+  # to its right, 26 degrees above the bowl's middle: the arm reaches in
+  # from behind and above the bowl, so the bowl, the learned surface and
+  # the ball are in view; the default camera, this direction but half as
+  # far, had the forearm fill the top of the picture (checked on headless
+  # Chromium screenshots of meshcat.html, at 0.5 s and at 12 s).
+  camera_position: [1.05, -0.75, 0.95]
+  camera_target: [0.55, -0.19, 0.58]

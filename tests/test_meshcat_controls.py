@@ -13,11 +13,14 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from drake_tactile.run import STOP_BUTTON, TACTILE_LOG
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _fixstr(text: str) -> bytes:
@@ -129,3 +132,103 @@ def test_scenario_camera_frames_the_run():
     np.testing.assert_array_equal(target, [0.0, 0.0, 0.1])
     with pytest.raises(ScenarioError, match="viewer.camera_position"):
         override_scenario(scenario, ["viewer.camera_position=[1.0, .nan, 1.5]"])
+
+
+def test_visualizer_camera_is_the_runs_camera():
+    """The legend stands right of the camera run.py sets: the two framings
+    agree on every shipped scenario."""
+    from drake_tactile import run as run_module
+    from drake_tactile.scenario import load_scenario
+    from drake_tactile.systems import visualizer
+
+    for path in sorted(ROOT.glob("scenarios/*.yaml")):
+        scenario = load_scenario(path.stem)
+        for a, b in zip(
+            run_module.camera_pose(scenario),
+            visualizer.camera_pose(scenario),
+            strict=True,
+        ):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_legend_bar_ends_are_the_colour_map_at_0_and_the_prior():
+    from drake_tactile.scenario import load_scenario, scenario_object
+    from drake_tactile.systems.visualizer import (
+        camera_pose,
+        legend_bar,
+        legend_frame,
+        legend_lines,
+        variance_colors,
+    )
+
+    scenario = load_scenario("box_greedy")
+    prior = 1.0 / scenario.gp.length_scale  # 5
+    lower, upper = scenario_object(scenario).bounds
+    position, target = camera_pose(scenario)
+    frame = legend_frame(lower, upper, position, target)
+    V, F, colors, variance = legend_bar(frame, prior)
+    assert V.shape[0] == 3 and F.shape[0] == 3 and colors.shape == V.shape
+    height = (V.T - frame.origin) @ frame.up
+    bottom, top = np.argmin(height), np.argmax(height)
+    assert variance[bottom] == 0.0 and variance[top] == prior
+    np.testing.assert_allclose(colors[:, bottom], variance_colors([0.0], prior)[:, 0])
+    np.testing.assert_allclose(colors[:, top], variance_colors([prior], prior)[:, 0])
+    assert colors[2, bottom] == 1.0 and colors[0, bottom] == 0.0  # blue
+    assert colors[0, top] == 1.0 and colors[2, top] == 0.0  # red
+    assert height[top] == pytest.approx(frame.height)
+    # Beside the object, on the camera's right, facing the camera.
+    right_of_object = (V.T - 0.5 * (lower + upper)) @ frame.right
+    assert right_of_object.min() > 0.5 * np.abs(frame.right) @ (upper - lower)
+    facing = np.cross(frame.right, frame.up)
+    view = (position - target) / np.linalg.norm(position - target)
+    assert facing @ view == pytest.approx(1.0)
+    top_line, bottom_line, _ = legend_lines(prior)
+    assert "red: 5 " in top_line and "blue: 0 " in bottom_line
+
+
+@pytest.mark.slow
+def test_legend_in_the_scene_tracks_the_surface_variance():
+    """In a box_greedy diagram with Meshcat, after the first surface (4 s):
+    the legend's bar, label and mark are in the scene tree and in the
+    recording, and the mark and the "variance max" slider carry the largest
+    GP variance on the drawn surface."""
+    from pydrake.geometry import Meshcat
+    from pydrake.systems.analysis import Simulator
+
+    from drake_tactile.diagram import build_exploration_diagram
+    from drake_tactile.scenario import load_scenario
+    from drake_tactile.systems.visualizer import LEGEND, LEGEND_SLIDER
+
+    scenario = load_scenario("box_greedy")
+    meshcat = Meshcat()
+    diagram = build_exploration_diagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    meshcat.StartRecording(set_visualizations_while_recording=True)
+    simulator.Initialize()
+    visualizer = diagram.GetSubsystemByName("surface_visualizer")
+    assert visualizer.variance_max is None
+    simulator.AdvanceTo(4.25)
+    context = simulator.get_context()
+    assert diagram.GetOutputPort("surface_version").Eval(context)[0] >= 1
+    for name in ("bar", "label", "max"):
+        assert meshcat.HasPath(f"{LEGEND}/{name}"), name
+    mesh = diagram.GetOutputPort("surface_mesh").Eval(context)
+    gp = diagram.GetOutputPort("gp_model").Eval(context)
+    prior = 1.0 / gp.length_scale
+    # The colours come from the extraction's vertex variance; the GP itself
+    # agrees at the vertices (measured 3.971 against 3.950).
+    assert visualizer.variance_max == float(np.max(mesh.variance))
+    assert visualizer.variance_max == pytest.approx(
+        float(np.max(gp.variance(mesh.vertices))), abs=0.1
+    )
+    assert 0.0 < visualizer.variance_max < prior
+    assert meshcat.GetSliderValue(LEGEND_SLIDER) == pytest.approx(
+        visualizer.variance_max, abs=prior / 1000
+    )
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    html = meshcat.StaticHtml()
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    commands = b"".join(base64.b64decode(b) for b in blobs)
+    for needle in (b"/legend/bar", b"/legend/label", b"legend_label.png"):
+        assert needle in commands, needle

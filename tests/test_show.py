@@ -28,6 +28,8 @@ def test_show_draws_the_run_and_serves_its_recording(finished_run):
     try:
         for name in ("true_object", "learned_surface", "surface_points", "free_points"):
             assert meshcat.HasPath(f"{PREFIX}/{name}"), name
+        for name in ("bar", "label", "max"):
+            assert meshcat.HasPath(f"/legend/{name}"), name
         # The local server, asked as a browser asks it.
         host_port, path = url.removeprefix("http://").split("/", 1)
         host, port = host_port.split(":")
