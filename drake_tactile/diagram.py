@@ -27,6 +27,7 @@ from drake_tactile.scene import add_scene
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
 from drake_tactile.systems.monitor import ExplorationMonitor
+from drake_tactile.systems.sensor_faults import SensorFaults, TipPush
 from drake_tactile.systems.strategy import ExplorationStrategy
 from drake_tactile.systems.tactile_sensor import add_tactile_sensor
 from drake_tactile.systems.task_space import TaskSpaceController
@@ -129,15 +130,55 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     )
 
     connect = builder.Connect
-    for name in ("in_contact", "contact_point", "tip_position"):
-        connect(sensor.GetOutputPort(name), estimator.GetInputPort(name))
+    # What the GP and the controllers read: the sensor, or the sensor seen
+    # through the scenario's faults (the monitor and the exported ports
+    # always read the true sensor).
+    reading = sensor
+    faults = scenario.faults
+    if faults.sensor_faults_on():
+        reading = builder.AddNamedSystem(
+            "sensor_faults",
+            SensorFaults(
+                config=faults,
+                seed=scenario.seed,
+                time_step=scenario.time_step,
+                force_threshold=scenario.sensor.force_threshold,
+                tip_radius=spec.tip_radius,
+            ),
+        )
+        for name in ("contact_point", "contact_force", "tip_position"):
+            connect(sensor.GetOutputPort(name), reading.GetInputPort(name))
+    if faults.push_on():
+        push = builder.AddNamedSystem(
+            "tip_push",
+            TipPush(
+                tip_body=spec.tip_body,
+                force=faults.push_force,
+                start=faults.push_start,
+                duration=faults.push_duration,
+                period=scenario.time_step,
+                contact_threshold=scenario.sensor.force_threshold,
+            ),
+        )
+        connect(
+            sensor.GetOutputPort("contact_force"), push.GetInputPort("contact_force")
+        )
+        connect(
+            push.GetOutputPort("applied_spatial_force"),
+            plant.get_applied_spatial_force_input_port(),
+        )
+    for name in ("in_contact", "contact_point"):
+        connect(reading.GetOutputPort(name), estimator.GetInputPort(name))
+    connect(
+        sensor.GetOutputPort("tip_position"), estimator.GetInputPort("tip_position")
+    )
     connect(estimator.GetOutputPort("gp_model"), strategy.GetInputPort("gp_model"))
     connect(
         estimator.GetOutputPort("has_surface"), strategy.GetInputPort("has_surface")
     )
-    connect(sensor.GetOutputPort("in_contact"), strategy.GetInputPort("in_contact"))
+    connect(reading.GetOutputPort("in_contact"), strategy.GetInputPort("in_contact"))
     connect(
-        sensor.GetOutputPort("contact_point"), strategy.GetInputPort("contact_point")
+        reading.GetOutputPort("contact_point"), strategy.GetInputPort("contact_point")
     )
     connect(plant.get_state_output_port(), task_space.GetInputPort("robot_state"))
     connect(estimator.GetOutputPort("gp_model"), task_space.GetInputPort("gp_model"))
@@ -146,7 +187,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     )
     connect(strategy.GetOutputPort("direction"), task_space.GetInputPort("direction"))
     connect(
-        sensor.GetOutputPort("contact_force"), task_space.GetInputPort("contact_force")
+        reading.GetOutputPort("contact_force"), task_space.GetInputPort("contact_force")
     )
     connect(plant.get_state_output_port(), joint.GetInputPort("robot_state"))
     connect(
@@ -156,7 +197,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
         task_space.GetOutputPort("surface_normal"),
         joint.GetInputPort("surface_normal"),
     )
-    connect(sensor.GetOutputPort("contact_force"), joint.GetInputPort("contact_force"))
+    connect(reading.GetOutputPort("contact_force"), joint.GetInputPort("contact_force"))
     connect(joint.GetOutputPort("actuation"), plant.get_actuation_input_port())
     connect(sensor.GetOutputPort("tip_position"), monitor.GetInputPort("tip_position"))
     connect(

@@ -340,6 +340,15 @@ class GPImplicitSurface:
             self._square = _readonly(_unpack(self._buf.packed, self._n))
         return self._square
 
+    def condition_number(self) -> float:
+        """The 2-norm condition number of K + sigma^2 I (eq. 3's matrix):
+        (largest / smallest singular value of its Cholesky factor)^2; 1.0
+        without points. O(n^3): for reports, not for the loop."""
+        if self._n == 0:
+            return 1.0
+        s = np.linalg.svd(self._square_factor(), compute_uv=False)
+        return float((s[0] / s[-1]) ** 2)
+
     def _rel(self, q: np.ndarray) -> np.ndarray:
         return q - self._buf.origin
 

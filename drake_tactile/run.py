@@ -41,7 +41,10 @@ from drake_tactile.scenario import (
     scenario_to_dict,
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+from drake_tactile.systems.sensor_faults import nudge_object
 
+# The object's nudge (faults.nudge_offset) is made of this many equal moves.
+NUDGE_STEPS = 50
 # Chordal tolerance of the true object's mesh in surface.png [m].
 SURFACE_PNG_CHORD = 3e-3
 # The Meshcat button that ends a run cleanly.
@@ -94,9 +97,7 @@ class _RunLog:
 
     def _write_rows(self, points, values, time_s: float) -> None:
         for p, v in zip(points, values, strict=True):
-            self._file.write(
-                f"{p[0]:.9g},{p[1]:.9g},{p[2]:.9g},{v:g},{time_s:.3f}\n"
-            )
+            self._file.write(f"{p[0]:.9g},{p[1]:.9g},{p[2]:.9g},{v:g},{time_s:.3f}\n")
         self.rows += len(points)
 
     def record(self, sample: Sample, gp) -> None:
@@ -233,8 +234,11 @@ def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
         if (out / TACTILE_LOG).exists():
             text = (out / TACTILE_LOG).read_text().splitlines()[1:]
             rows = np.array(
-                [[float(v) for v in line.split(",")[:4]] for line in text
-                 if line.count(",") == 4],
+                [
+                    [float(v) for v in line.split(",")[:4]]
+                    for line in text
+                    if line.count(",") == 4
+                ],
                 dtype=float,
             ).reshape(-1, 4)
         # Keep the observations the last complete sample had.
@@ -348,6 +352,15 @@ def run(
     # Raised during the loop; re-raised once what was learned is written.
     pending_error: BaseException | None = None
     log = _RunLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
+    faults = scenario.faults
+    # The nudge, as NUDGE_STEPS equal moves over faults.nudge_duration.
+    nudges, nudge_step = [], np.asarray(faults.nudge_offset) / NUDGE_STEPS
+    if faults.nudge_on():
+        times = (
+            faults.nudge_time
+            + faults.nudge_duration * np.arange(NUDGE_STEPS) / NUDGE_STEPS
+        )
+        nudges = [float(t) for t in times if t >= t0]
     k = 0
     try:
         while True:
@@ -356,6 +369,9 @@ def run(
             if t0 + t_next > stop.max_sim_time + 1e-9:
                 break
             start = time.perf_counter()
+            while nudges and nudges[0] <= t0 + t_next:
+                simulator.AdvanceTo(max(nudges.pop(0) - t0, context.get_time()))
+                nudge_object(diagram, context, nudge_step)
             simulator.AdvanceTo(t_next)
             sim_wall += time.perf_counter() - start
 
@@ -471,6 +487,8 @@ def run(
         if sim_wall > 0
         else 0.0,
     }
+    if faults.sensor_faults_on() or faults.push_on() or faults.nudge_on():
+        summary["faults"] = _fault_summary(diagram, context, faults, gp)
     if finding:
         summary["normal_goals"] = _normal_goals(
             scenario, obj, goal_marks, summary["travel_m"]
@@ -485,9 +503,7 @@ def run(
         robot_state = np.array(port("robot_state"))
     except Exception:  # a broken simulation: the model is kept, not the robot
         robot_state = None
-    failure = _write_outputs(
-        out, record, gp, final_mesh, meshcat, obj, robot_state
-    )
+    failure = _write_outputs(out, record, gp, final_mesh, meshcat, obj, robot_state)
     if pending_error is not None:
         raise pending_error
     if failure is not None:
@@ -599,6 +615,23 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     if failure is not None:
         raise failure
     return record
+
+
+def _fault_summary(diagram, context, faults, gp) -> dict:
+    """What the faults did: the GP's conditioning at the end and, with a
+    push, whether the tip lost contact after the push began and how long
+    after the push's start contact was back (the true sensor, every step)."""
+    summary = {"gp_condition_number": _finite_or_none(gp.condition_number())}
+    if faults.push_on():
+        push = diagram.GetSubsystemByName("tip_push")
+        push_context = push.GetMyContextFromRoot(context)
+        lost = push.GetOutputPort("contact_lost_time").Eval(push_context)[0]
+        back = push.GetOutputPort("contact_regained_time").Eval(push_context)[0]
+        summary["push_lost_contact"] = bool(np.isfinite(lost))
+        summary["push_regain_contact_s"] = _finite_or_none(
+            round(float(back) - faults.push_start, 6)
+        )
+    return summary
 
 
 def _normal_goals(scenario, obj, marks, total_travel) -> list[dict]:

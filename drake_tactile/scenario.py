@@ -230,6 +230,60 @@ class ControllerConfig:
 
 
 @dc.dataclass
+class FaultConfig:
+    """Faults injected into a run, to try it against them (issue 14,
+    docs/reliability.md); all off by default.
+
+    The sensor faults change what the controllers and the GP read; the
+    run's bookkeeping (contact fraction, largest contact force) reads the
+    true sensor. Every draw is a function of the scenario's seed and the
+    time (:mod:`drake_tactile.faults`), so runs stay deterministic.
+    """
+
+    # Gaussian noise on every force reading, per axis [N].
+    force_noise_std: float = 0.0
+    # Gaussian noise on the contact point, per axis [m].
+    point_noise_std: float = 0.0
+    # Dropouts: the fraction of windows [-] of dropout_duration [s] in
+    # which the sensor reads nothing (no contact, zero force).
+    dropout_fraction: float = 0.0
+    dropout_duration: float = 0.02
+    # Spurious contacts: the fraction of windows [-] of spurious_duration
+    # [s] in which the tip, in free space, reads a contact of
+    # spurious_force [N] along a random direction.
+    spurious_fraction: float = 0.0
+    spurious_duration: float = 0.2
+    spurious_force: float = 2.0
+    # A push: an external force on the tip [N], in world, from push_start
+    # for push_duration [s]; zero: no push.
+    push_force: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    push_start: float = 5.0
+    push_duration: float = 0.1
+    # A nudge: the object moved by nudge_offset [m], steadily from
+    # nudge_time over nudge_duration [s]; zero: never. The GP keeps what it
+    # learned of the old pose, and the run is scored against the object
+    # where it started.
+    nudge_offset: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    nudge_time: float = 10.0
+    nudge_duration: float = 0.5
+
+    def sensor_faults_on(self) -> bool:
+        """Whether any fault acts on the sensor's reading."""
+        return (
+            self.force_noise_std > 0
+            or self.point_noise_std > 0
+            or self.dropout_fraction > 0
+            or self.spurious_fraction > 0
+        )
+
+    def push_on(self) -> bool:
+        return any(f != 0 for f in self.push_force)
+
+    def nudge_on(self) -> bool:
+        return any(d != 0 for d in self.nudge_offset)
+
+
+@dc.dataclass
 class StopConfig:
     """When a run ends: whichever comes first."""
 
@@ -269,6 +323,7 @@ class Scenario:
     gp: GpConfig = dc.field(default_factory=GpConfig)
     strategy: StrategyConfig = dc.field(default_factory=StrategyConfig)
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    faults: FaultConfig = dc.field(default_factory=FaultConfig)
     stop: StopConfig = dc.field(default_factory=StopConfig)
     viewer: ViewerConfig = dc.field(default_factory=ViewerConfig)
     # Directory relative paths in the scenario are resolved against.
@@ -447,6 +502,7 @@ def validate_scenario(s: Scenario) -> None:
             isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
             f"controller.{key} must be a number >= 0, got {value}",
         )
+    _validate_faults(s.faults)
     for key in ("camera_position", "camera_target"):
         value = getattr(s.viewer, key)
         if value is not None:
@@ -486,6 +542,41 @@ def validate_scenario(s: Scenario) -> None:
             _finite_vector(n, 3, "strategy.desired_normals entry")
             _check(math.hypot(*n) > 0, "a desired normal must be nonzero")
     _validate_object(s)
+
+
+def _validate_faults(f: FaultConfig) -> None:
+    """Fault options: amounts >= 0, fractions in [0, 1], durations > 0."""
+    for key in (
+        "force_noise_std",
+        "point_noise_std",
+        "spurious_force",
+        "push_start",
+        "nudge_time",
+    ):
+        value = getattr(f, key)
+        _check(
+            isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
+            f"faults.{key} must be a number >= 0, got {value}",
+        )
+    for key in ("dropout_fraction", "spurious_fraction"):
+        value = getattr(f, key)
+        _check(
+            isinstance(value, (int, float)) and 0.0 <= value <= 1.0,
+            f"faults.{key} must be in [0, 1], got {value}",
+        )
+    for key in (
+        "dropout_duration",
+        "spurious_duration",
+        "push_duration",
+        "nudge_duration",
+    ):
+        value = getattr(f, key)
+        _check(
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+            f"faults.{key} must be a positive number, got {value}",
+        )
+    _finite_vector(f.push_force, 3, "faults.push_force")
+    _finite_vector(f.nudge_offset, 3, "faults.nudge_offset")
 
 
 def _validate_object(s: Scenario) -> None:

@@ -91,6 +91,10 @@ def test_malformed_yaml_file_is_one_line_and_status_2(tmp_path):
         ("object.size=[-0.1, 0.2, 0.2]", "bad object: box size"),
         ("object.position=[2.0, 0.0, 0.0]", "lies outside the workspace"),
         ("robot.initial_tip_position=[0.0, 0.0, 0.0]", "lies inside the object"),
+        ("faults.dropout_fraction=1.5", "faults.dropout_fraction must be in [0, 1]"),
+        ("faults.force_noise_std=-0.1", "faults.force_noise_std must be a number"),
+        ("faults.push_duration=0", "faults.push_duration must be a positive"),
+        ("faults.nudge_offset=[0.02, 0.0]", "faults.nudge_offset"),
     ],
 )
 def test_bad_values_are_refused_before_any_output(

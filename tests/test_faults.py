@@ -1,0 +1,201 @@
+"""Fault injection (issue 14): the pure draws, the fault systems in a real
+Simulator, and a faulty closed-loop run that still explores."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from drake_tactile import faults
+from drake_tactile.diagram import build_exploration_diagram
+from drake_tactile.run import run
+from drake_tactile.scenario import FaultConfig, load_scenario, override_scenario
+from drake_tactile.systems.sensor_faults import SensorFaults, nudge_object
+
+
+def test_draws_depend_only_on_their_key():
+    a = faults.draw(3, faults.FORCE_NOISE, 17).standard_normal(3)
+    faults.draw(3, faults.FORCE_NOISE, 18).standard_normal(3)  # in between
+    b = faults.draw(3, faults.FORCE_NOISE, 17).standard_normal(3)
+    np.testing.assert_array_equal(a, b)
+    others = [
+        faults.draw(4, faults.FORCE_NOISE, 17),
+        faults.draw(3, faults.POINT_NOISE, 17),
+        faults.draw(3, faults.FORCE_NOISE, 16),
+    ]
+    for g in others:
+        assert not np.allclose(g.standard_normal(3), a)
+
+
+def test_window_fraction_and_noise_statistics():
+    # 20000 windows at 10 %: the binomial's standard deviation is 0.2 %.
+    times = (np.arange(20000) + 0.5) * 0.02
+    active = [faults.window_active(1, faults.DROPOUT, t, 0.02, 0.1) for t in times]
+    assert abs(np.mean(active) - 0.1) < 0.01
+    # A window is one decision: every time inside it agrees.
+    w = next(i for i, a in enumerate(active) if a)
+    for t in np.linspace(w * 0.02, (w + 1) * 0.02, 7)[:-1]:
+        assert faults.window_active(1, faults.DROPOUT, t, 0.02, 0.1)
+    f = np.array([1.0, -2.0, 3.0])
+    noisy = np.array(
+        [
+            faults.corrupt_force(
+                f,
+                seed=0,
+                step=k,
+                t=0.0,
+                noise_std=0.3,
+                dropout_fraction=0.0,
+                dropout_duration=0.02,
+            )
+            for k in range(4000)
+        ]
+    )
+    np.testing.assert_allclose(noisy.mean(axis=0), f, atol=0.03)
+    np.testing.assert_allclose(noisy.std(axis=0), 0.3, rtol=0.05)
+    dropped = faults.corrupt_force(
+        f,
+        seed=0,
+        step=0,
+        t=0.0,
+        noise_std=0.3,
+        dropout_fraction=1.0,
+        dropout_duration=0.02,
+    )
+    np.testing.assert_array_equal(dropped, np.zeros(3))
+
+
+def test_spurious_reading_is_a_contact_on_the_tip_sphere():
+    centre = np.array([0.1, 0.2, 0.3])
+    r = faults.spurious_reading(
+        centre,
+        seed=2,
+        t=1.234,
+        radius=0.025,
+        magnitude=2.0,
+        fraction=1.0,
+        duration=0.2,
+    )
+    assert np.linalg.norm(r.force) == pytest.approx(2.0)
+    assert np.linalg.norm(r.point - centre) == pytest.approx(0.025)
+    # The object that would push the tip this way sits against the force.
+    assert (r.point - centre) @ r.force < 0
+    assert (
+        faults.spurious_reading(
+            centre,
+            seed=2,
+            t=1.234,
+            radius=0.025,
+            magnitude=2.0,
+            fraction=0.0,
+            duration=0.2,
+        )
+        is None
+    )
+
+
+def _faults_in_simulator(config, force, point=(0.0, 0.0, 0.0), tip=(0.0, 0.0, 0.5)):
+    builder = DiagramBuilder()
+    system = builder.AddSystem(
+        SensorFaults(
+            config=config,
+            seed=5,
+            time_step=1e-3,
+            force_threshold=1.0,
+            tip_radius=0.02,
+        )
+    )
+    for name, value in [
+        ("contact_force", force),
+        ("contact_point", point),
+        ("tip_position", tip),
+    ]:
+        source = builder.AddSystem(ConstantVectorSource(np.asarray(value, float)))
+        builder.Connect(source.get_output_port(), system.GetInputPort(name))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    return simulator, system
+
+
+def _read(simulator, system, t):
+    simulator.AdvanceTo(t)
+    context = system.GetMyContextFromRoot(simulator.get_context())
+    return {
+        name: np.array(system.GetOutputPort(name).Eval(context))
+        for name in ("in_contact", "contact_force", "contact_point")
+    }
+
+
+def test_sensor_faults_in_a_simulator():
+    # Dropouts on a steady 3 N contact: the flag follows the dropout windows.
+    config = FaultConfig(dropout_fraction=0.3, dropout_duration=0.02)
+    simulator, system = _faults_in_simulator(config, [0.0, 0.0, 3.0])
+    flags = []
+    for k in range(1, 200):
+        t = k * 0.005
+        out = _read(simulator, system, t)
+        dropped = faults.window_active(5, faults.DROPOUT, t, 0.02, 0.3)
+        assert out["in_contact"][0] == (0.0 if dropped else 1.0)
+        flags.append(out["in_contact"][0])
+        if not dropped:
+            np.testing.assert_array_equal(out["contact_force"], [0.0, 0.0, 3.0])
+    assert 0.1 < 1 - np.mean(flags) < 0.5
+    # Spurious contacts happen in free space only.
+    config = FaultConfig(spurious_fraction=1.0)
+    simulator, system = _faults_in_simulator(config, [0.0, 0.0, 0.0])
+    out = _read(simulator, system, 0.3)
+    assert out["in_contact"][0] == 1.0
+    assert np.linalg.norm(out["contact_point"] - [0.0, 0.0, 0.5]) == pytest.approx(0.02)
+    simulator, system = _faults_in_simulator(config, [0.0, 0.0, 3.0], [0, 0, 0.48])
+    out = _read(simulator, system, 0.3)
+    np.testing.assert_array_equal(out["contact_force"], [0.0, 0.0, 3.0])
+    np.testing.assert_array_equal(out["contact_point"], [0.0, 0.0, 0.48])
+
+
+def test_nudge_moves_the_object_in_the_context():
+    scenario = load_scenario("box_greedy")
+    diagram = build_exploration_diagram(scenario)
+    context = diagram.CreateDefaultContext()
+    scene_graph = diagram.GetSubsystemByName("scene_graph")
+    sg_context = scene_graph.GetMyContextFromRoot(context)
+    obj_top = np.array(scenario.object.position) + [0, 0, scenario.object.size[2] / 2]
+    above = obj_top + [0.0, 0.0, 0.05]
+
+    def distance():
+        query = scene_graph.get_query_output_port().Eval(sg_context)
+        return min(d.distance for d in query.ComputeSignedDistanceToPoint(above))
+
+    before = distance()
+    assert before == pytest.approx(0.05, abs=1e-6)
+    nudge_object(diagram, context, [0.0, 0.0, 0.01])
+    assert distance() == pytest.approx(before - 0.01, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_a_faulty_run_still_explores(tmp_path):
+    """Force and point noise, spurious contacts and a push in one box run:
+    the true force stays bounded, contact comes back after the push, the GP
+    stays well conditioned and U falls. (Dropouts are left to the fault
+    sweep: with them too, this run's largest force was 4.67 N, 1.56x the
+    limit; docs/reliability.md.)"""
+    scenario = override_scenario(
+        load_scenario("box_greedy"),
+        [
+            "stop.max_travel=0.8",
+            "faults.force_noise_std=0.3",
+            "faults.point_noise_std=0.002",
+            "faults.spurious_fraction=0.05",
+            "faults.push_force=[0.0, 0.0, 30.0]",
+            "faults.push_start=6.0",
+        ],
+    )
+    record = run(scenario, tmp_path, progress=False)
+    s = record["summary"]
+    assert s["max_contact_force_n"] <= 1.5 * s["force_limit_n"]
+    assert s["faults"]["push_lost_contact"]
+    assert s["faults"]["push_regain_contact_s"] is not None
+    assert s["faults"]["push_regain_contact_s"] < 2.0
+    assert s["faults"]["gp_condition_number"] < 1e6
+    u = [x["uncertainty"] for x in record["samples"] if x["uncertainty"] is not None]
+    assert np.all(np.isfinite(u)) and u[-1] < u[0]
