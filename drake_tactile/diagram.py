@@ -27,7 +27,7 @@ from drake_tactile.scene import add_scene
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
 from drake_tactile.systems.monitor import ExplorationMonitor
-from drake_tactile.systems.sensor_faults import SensorFaults, TipPush
+from drake_tactile.systems.sensor_faults import EffortMonitor, SensorFaults, TipPush
 from drake_tactile.systems.strategy import ExplorationStrategy
 from drake_tactile.systems.tactile_sensor import add_tactile_sensor
 from drake_tactile.systems.task_space import TaskSpaceController
@@ -199,6 +199,18 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     )
     connect(reading.GetOutputPort("contact_force"), joint.GetInputPort("contact_force"))
     connect(joint.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    if faults.sensor_faults_on() or faults.push_on() or faults.nudge_on():
+        effort = builder.AddNamedSystem(
+            "effort_monitor",
+            EffortMonitor(
+                effort_limits=[
+                    plant.get_joint_actuator(i).effort_limit()
+                    for i in plant.GetJointActuatorIndices()
+                ],
+                period=scenario.time_step,
+            ),
+        )
+        connect(joint.GetOutputPort("actuation"), effort.GetInputPort("actuation"))
     connect(sensor.GetOutputPort("tip_position"), monitor.GetInputPort("tip_position"))
     connect(
         sensor.GetOutputPort("contact_force"), monitor.GetInputPort("contact_force")
@@ -245,6 +257,9 @@ def system_rates(scenario: Scenario) -> dict[str, str]:
         "task_space_controller": _hz(scenario.controller.period),
         "joint_controller": f"{step} (torque: an output of the plant state)",
         "monitor": step,
+        "sensor_faults": f"{step} (an output of the sensor's reading)",
+        "tip_push": step,
+        "effort_monitor": step,
     }
 
 

@@ -618,10 +618,18 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
 
 
 def _fault_summary(diagram, context, faults, gp) -> dict:
-    """What the faults did: the GP's conditioning at the end and, with a
-    push, whether the tip lost contact after the push began and how long
-    after the push's start contact was back (the true sensor, every step)."""
-    summary = {"gp_condition_number": _finite_or_none(gp.condition_number())}
+    """What the faults did: the GP's conditioning at the end, the largest
+    joint torque over its effort limit and, with a push, whether the tip
+    lost contact after the push began and how long after the push's start
+    contact was back (the true sensor, every step)."""
+    effort = diagram.GetSubsystemByName("effort_monitor")
+    ratio = effort.GetOutputPort("max_effort_ratio").Eval(
+        effort.GetMyContextFromRoot(context)
+    )[0]
+    summary = {
+        "gp_condition_number": _finite_or_none(gp.condition_number()),
+        "max_effort_ratio": _finite_or_none(float(ratio)),
+    }
     if faults.push_on():
         push = diagram.GetSubsystemByName("tip_push")
         push_context = push.GetMyContextFromRoot(context)

@@ -197,5 +197,6 @@ def test_a_faulty_run_still_explores(tmp_path):
     assert s["faults"]["push_regain_contact_s"] is not None
     assert s["faults"]["push_regain_contact_s"] < 2.0
     assert s["faults"]["gp_condition_number"] < 1e6
+    assert 0.0 < s["faults"]["max_effort_ratio"] <= 1.0
     u = [x["uncertainty"] for x in record["samples"] if x["uncertainty"] is not None]
     assert np.all(np.isfinite(u)) and u[-1] < u[0]

@@ -196,6 +196,40 @@ class TipPush(LeafSystem):
         discrete_state.get_mutable_vector(self._times).SetFromVector([lost, regained])
 
 
+class EffortMonitor(LeafSystem):
+    """The largest |u_i| / effort limit_i of the actuation seen at every
+    plant step, against the robot's JointActuator effort limits (issue 14:
+    through a fault, the joint torques stay within them).
+
+    .. pydrake_system::
+
+        name: EffortMonitor
+        input_ports:
+        - actuation
+        output_ports:
+        - max_effort_ratio
+    """
+
+    def __init__(self, *, effort_limits, period: float):
+        super().__init__()
+        limits = np.asarray(effort_limits, dtype=float)
+        self._inverse = np.where(np.isfinite(limits), 1.0 / limits, 0.0)
+        self._actuation = self.DeclareVectorInputPort("actuation", len(limits))
+        self._max = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareVectorOutputPort(
+            "max_effort_ratio",
+            1,
+            lambda c, out: out.SetFromVector(c.get_discrete_state(self._max).value()),
+            prerequisites_of_calc={self.discrete_state_ticket(self._max)},
+        )
+
+    def _update(self, context, discrete_state):
+        ratio = float(np.max(np.abs(self._actuation.Eval(context)) * self._inverse))
+        previous = context.get_discrete_state(self._max)[0]
+        discrete_state.get_mutable_vector(self._max).SetAtIndex(0, max(previous, ratio))
+
+
 def nudge_object(diagram, root_context, offset) -> None:
     """Moves the object's geometry by ``offset`` [m] in ``root_context``
     (SceneGraph's context-level ChangeShape: contact and the picture
