@@ -340,6 +340,15 @@ class GPImplicitSurface:
             self._square = _readonly(_unpack(self._buf.packed, self._n))
         return self._square
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the buffers this model holds (shared with its snapshots):
+        the packed Cholesky factor, O(capacity^2), and the O(capacity) rows."""
+        b = self._buf
+        if b is None:
+            return 0
+        return sum(a.nbytes for a in (b.packed, b.points, b.values, b.aug, b.z))
+
     def condition_number(self) -> float:
         """The 2-norm condition number of K + sigma^2 I (eq. 3's matrix):
         (largest / smallest singular value of its Cholesky factor)^2; 1.0
