@@ -42,6 +42,7 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 from drake_tactile.systems.sensor_faults import nudge_object
+from drake_tactile.systems.visualizer import camera_pose
 
 # The object's nudge (faults.nudge_offset) is made of this many equal moves.
 NUDGE_STEPS = 50
@@ -260,22 +261,6 @@ def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
         max_contact_force_n=float(max_force),
         first_contact_time_s=first_contact,
     )
-
-
-def camera_pose(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """(camera position, target) in world: the scenario's ``viewer``, or from
-    the front right above the workspace, looking at its centre."""
-    lower = np.asarray(scenario.gp.workspace_lower, dtype=float)
-    upper = np.asarray(scenario.gp.workspace_upper, dtype=float)
-    centre, size = 0.5 * (lower + upper), float(np.max(upper - lower))
-    viewer = scenario.viewer
-    target = centre if viewer.camera_target is None else viewer.camera_target
-    position = (
-        centre + size * np.array([0.55, -0.8, 0.55])
-        if viewer.camera_position is None
-        else viewer.camera_position
-    )
-    return np.asarray(position, dtype=float), np.asarray(target, dtype=float)
 
 
 def run(

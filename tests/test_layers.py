@@ -26,6 +26,7 @@ LAYERS = {
     "strategies": 1,
     "probing": 1,
     "tactile": 1,
+    "faults": 1,
     "control": 1,
     # 2. robots and scene, and the scenario data they are built from.
     "robots": 2,

@@ -115,8 +115,8 @@ def test_stop_button_ends_the_run_with_results_written(tmp_path):
 
 
 def test_scenario_camera_frames_the_run():
-    from drake_tactile.run import camera_pose
     from drake_tactile.scenario import ScenarioError, load_scenario, override_scenario
+    from drake_tactile.systems.visualizer import camera_pose
 
     scenario = load_scenario("box_greedy")
     position, target = camera_pose(scenario)
@@ -132,23 +132,6 @@ def test_scenario_camera_frames_the_run():
     np.testing.assert_array_equal(target, [0.0, 0.0, 0.1])
     with pytest.raises(ScenarioError, match="viewer.camera_position"):
         override_scenario(scenario, ["viewer.camera_position=[1.0, .nan, 1.5]"])
-
-
-def test_visualizer_camera_is_the_runs_camera():
-    """The legend stands right of the camera run.py sets: the two framings
-    agree on every shipped scenario."""
-    from drake_tactile import run as run_module
-    from drake_tactile.scenario import load_scenario
-    from drake_tactile.systems import visualizer
-
-    for path in sorted(ROOT.glob("scenarios/*.yaml")):
-        scenario = load_scenario(path.stem)
-        for a, b in zip(
-            run_module.camera_pose(scenario),
-            visualizer.camera_pose(scenario),
-            strict=True,
-        ):
-            np.testing.assert_array_equal(a, b)
 
 
 def test_legend_bar_ends_are_the_colour_map_at_0_and_the_prior():

@@ -47,9 +47,8 @@ DEFAULT_CAMERA_OFFSET = (0.55, -0.8, 0.55)
 
 def camera_pose(scenario) -> tuple[np.ndarray, np.ndarray]:
     """(camera position, target) in world: the scenario's ``viewer``, or from
-    the front right above the workspace, looking at its centre. The same
-    framing as ``drake_tactile.run.camera_pose``, which sets the camera (a
-    test keeps the two equal); the legend stands to its right."""
+    the front right above the workspace, looking at its centre. ``run``
+    sets Meshcat's camera with it, and the legend stands to its right."""
     lower = np.asarray(scenario.gp.workspace_lower, dtype=float)
     upper = np.asarray(scenario.gp.workspace_upper, dtype=float)
     centre, size = 0.5 * (lower + upper), float(np.max(upper - lower))
