@@ -342,12 +342,16 @@ class GPImplicitSurface:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of the buffers this model holds (shared with its snapshots):
-        the packed Cholesky factor, O(capacity^2), and the O(capacity) rows."""
+        """Bytes of the arrays this model holds: the buffers (shared with its
+        snapshots; the packed Cholesky factor, O(capacity^2), and the
+        O(capacity) rows) and the unpacked factor cached for queries, O(n^2)."""
         b = self._buf
         if b is None:
             return 0
-        return sum(a.nbytes for a in (b.packed, b.points, b.values, b.aug, b.z))
+        arrays = [b.packed, b.points, b.values, b.aug, b.z, self._b]
+        if self._square is not None:
+            arrays.append(self._square)
+        return sum(a.nbytes for a in arrays)
 
     def condition_number(self) -> float:
         """The 2-norm condition number of K + sigma^2 I (eq. 3's matrix):

@@ -344,3 +344,18 @@ def test_deepcopy_shares_buffers(gp, data):
     clone.add([0.6, -0.1, 0.7], 0.0)
     assert gp.num_points == clone.num_points - 1
     assert not np.array_equal(clone.mean(Q), gp.mean(Q))
+
+
+def test_condition_number_and_bytes_against_a_dense_matrix(gp, data):
+    X, _, _ = data
+    K = dense_kernel(X, X) + NOISE**2 * np.eye(len(X))
+    assert gp.condition_number() == pytest.approx(np.linalg.cond(K), rel=1e-8)
+    assert GPImplicitSurface().condition_number() == 1.0
+    # The packed factor alone holds n (n + 1) / 2 doubles; a query caches
+    # the unpacked (n, n) factor, which the count then includes.
+    n = gp.num_points
+    before = gp.nbytes
+    assert before >= 8 * n * (n + 1) // 2
+    gp.variance(X[:2])
+    assert gp.nbytes >= before + 8 * n * n
+    assert GPImplicitSurface().nbytes == 0
