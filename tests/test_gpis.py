@@ -356,6 +356,6 @@ def test_condition_number_and_bytes_against_a_dense_matrix(gp, data):
     n = gp.num_points
     before = gp.nbytes
     assert before >= 8 * n * (n + 1) // 2
-    gp.variance(X[:2])
+    gp.variance_gradient(X[:2])
     assert gp.nbytes >= before + 8 * n * n
     assert GPImplicitSurface().nbytes == 0
