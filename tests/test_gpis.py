@@ -347,15 +347,15 @@ def test_deepcopy_shares_buffers(gp, data):
 
 
 def test_condition_number_and_bytes_against_a_dense_matrix(gp, data):
-    X, _, _ = data
-    K = dense_kernel(X, X) + NOISE**2 * np.eye(len(X))
-    assert gp.condition_number() == pytest.approx(np.linalg.cond(K), rel=1e-8)
-    assert GPImplicitSurface().condition_number() == 1.0
     # The packed factor alone holds n (n + 1) / 2 doubles; a query caches
     # the unpacked (n, n) factor, which the count then includes.
+    X, _, _ = data
     n = gp.num_points
     before = gp.nbytes
     assert before >= 8 * n * (n + 1) // 2
-    gp.variance_gradient(X[:2])
+    gp.variance(X[:2])
     assert gp.nbytes >= before + 8 * n * n
     assert GPImplicitSurface().nbytes == 0
+    K = dense_kernel(X, X) + NOISE**2 * np.eye(len(X))
+    assert gp.condition_number() == pytest.approx(np.linalg.cond(K), rel=1e-8)
+    assert GPImplicitSurface().condition_number() == 1.0
