@@ -28,8 +28,8 @@ from pydrake.systems.primitives import ConstantVectorSource  # noqa: E402
 
 from drake_tactile.diagram import build_exploration_diagram  # noqa: E402
 from drake_tactile.robots import cylinder, pr2  # noqa: E402
-from drake_tactile.scenario import load_scenario  # noqa: E402
-from drake_tactile.scene import add_scene, scenario_object  # noqa: E402
+from drake_tactile.scenario import load_scenario, scenario_object  # noqa: E402
+from drake_tactile.scene import add_scene  # noqa: E402
 
 
 def _rtf(diagram, sim_time: float) -> tuple[float, float]:

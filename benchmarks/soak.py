@@ -21,6 +21,7 @@ cost growth to n^2's (1.0: on its O(n^2) curve). Ratios, not seconds.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import time
 
@@ -34,7 +35,14 @@ from drake_tactile.scenario import load_scenario, override_scenario  # noqa: E40
 
 
 def resident_mb() -> float:
-    """The process's resident set size [MB] (Linux)."""
+    """The process's resident set size [MB] (Linux), after glibc's
+    ``malloc_trim`` has returned the free heap pages: without it the
+    resident size swings by tens of MB with the allocator's fragmentation
+    (measured here), which hides a steady growth."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except OSError:
+        pass
     with open("/proc/self/status") as f:
         for line in f:
             if line.startswith("VmRSS:"):
