@@ -51,11 +51,13 @@ def resident_mb() -> float:
 
 
 def update_seconds(gp, repeats: int = 5) -> float:
-    """Median wall time of adding one surface point to a copy of ``gp``."""
+    """Median wall time of adding one surface point to ``gp``, each time on
+    a private copy with room for it (made outside the timing), so the add
+    is the loop's in-place O(n^2) append, not a copy-on-write clone."""
     point = gp.points[-1] + 1e-3 if gp.num_points else np.zeros(3)
     times = []
     for _ in range(repeats):
-        model = gp.copy()
+        model = gp._fork(extra_rows=1)
         start = time.perf_counter()
         model.add(point[None, :], np.array([0.0]))
         times.append(time.perf_counter() - start)
