@@ -197,9 +197,12 @@ class TipPush(LeafSystem):
 
 
 class EffortMonitor(LeafSystem):
-    """The largest |u_i| / effort limit_i of the actuation seen at every
-    plant step, against the robot's JointActuator effort limits (issue 14:
-    through a fault, the joint torques stay within them).
+    """The largest |u_i| / effort limit_i of the commanded actuation at
+    every plant step, against the robot's JointActuator effort limits
+    (issue 14). MultibodyPlant clips the actuation it applies at those
+    limits (checked: a 10 N m command on a 1 N m actuator accelerates as
+    1 N m, TAMSI and SAP), so the applied torques are always within them;
+    a ratio above 1 says the controller asked for more and saturated.
 
     .. pydrake_system::
 
