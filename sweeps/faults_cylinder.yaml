@@ -1,13 +1,14 @@
 # Faults on the cylinder robot (issue 14): box_greedy's box, placed within
-# +-3 cm and at any yaw, 5 seeds, 3 m each, with no fault, each fault of
-# docs/reliability.md alone, and all of them at once. The rates (the sweep
-# report's three criteria, plus summary.faults in each run.json: time to
-# regain contact after the push, the GP's condition number, the largest
-# joint torque over its effort limit) are in docs/reliability.md.
+# +-3 cm and at any yaw, 5 seeds, 6 m each (as robust_cylinder), with no
+# fault, each fault of docs/reliability.md alone, and all of them at once.
+# The rates (the sweep report's three criteria, plus summary.faults in each
+# run.json: time to regain contact after the push, the GP's condition
+# number, the commanded joint torque over its effort limit) are in
+# docs/reliability.md.
 #   drake-tactile sweep sweeps/faults_cylinder.yaml --out out/sweeps/faults_cylinder
 name: faults_cylinder
 scenario: box_greedy
-set: ["stop.max_travel=3.0"]
+set: ["stop.max_travel=6.0"]
 placement:
   offset_lower: [-0.03, -0.03, 0.0]
   offset_upper: [0.03, 0.03, 0.0]
