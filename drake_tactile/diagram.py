@@ -199,7 +199,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     )
     connect(reading.GetOutputPort("contact_force"), joint.GetInputPort("contact_force"))
     connect(joint.GetOutputPort("actuation"), plant.get_actuation_input_port())
-    if faults.sensor_faults_on() or faults.push_on() or faults.nudge_on():
+    if faults.any_on():
         effort = builder.AddNamedSystem(
             "effort_monitor",
             EffortMonitor(

@@ -472,7 +472,7 @@ def run(
         if sim_wall > 0
         else 0.0,
     }
-    if faults.sensor_faults_on() or faults.push_on() or faults.nudge_on():
+    if faults.any_on():
         summary["faults"] = _fault_summary(diagram, context, faults, gp)
     if finding:
         summary["normal_goals"] = _normal_goals(

@@ -286,6 +286,10 @@ class FaultConfig:
     def nudge_on(self) -> bool:
         return any(d != 0 for d in self.nudge_offset)
 
+    def any_on(self) -> bool:
+        """Whether any fault is configured (the run then reports them)."""
+        return self.sensor_faults_on() or self.push_on() or self.nudge_on()
+
 
 @dc.dataclass
 class StopConfig:
