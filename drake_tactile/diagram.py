@@ -27,7 +27,12 @@ from drake_tactile.scene import add_scene
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
 from drake_tactile.systems.monitor import ExplorationMonitor
-from drake_tactile.systems.sensor_faults import EffortMonitor, SensorFaults, TipPush
+from drake_tactile.systems.sensor_faults import (
+    ContactConfirmation,
+    EffortMonitor,
+    SensorFaults,
+    TipPush,
+)
 from drake_tactile.systems.strategy import ExplorationStrategy
 from drake_tactile.systems.tactile_sensor import add_tactile_sensor
 from drake_tactile.systems.task_space import TaskSpaceController
@@ -167,8 +172,25 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
             push.GetOutputPort("applied_spatial_force"),
             plant.get_applied_spatial_force_input_port(),
         )
-    for name in ("in_contact", "contact_point"):
-        connect(reading.GetOutputPort(name), estimator.GetInputPort(name))
+    contact_flag = reading.GetOutputPort("in_contact")
+    if scenario.sensor.contact_confirm_time > 0:
+        confirm = builder.AddNamedSystem(
+            "contact_confirmation",
+            ContactConfirmation(
+                force_threshold=scenario.sensor.force_threshold,
+                confirm_time=scenario.sensor.contact_confirm_time,
+                period=scenario.time_step,
+            ),
+        )
+        connect(
+            reading.GetOutputPort("contact_force"),
+            confirm.GetInputPort("contact_force"),
+        )
+        contact_flag = confirm.GetOutputPort("in_contact")
+    connect(contact_flag, estimator.GetInputPort("in_contact"))
+    connect(
+        reading.GetOutputPort("contact_point"), estimator.GetInputPort("contact_point")
+    )
     connect(
         sensor.GetOutputPort("tip_position"), estimator.GetInputPort("tip_position")
     )
@@ -176,7 +198,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     connect(
         estimator.GetOutputPort("has_surface"), strategy.GetInputPort("has_surface")
     )
-    connect(reading.GetOutputPort("in_contact"), strategy.GetInputPort("in_contact"))
+    connect(contact_flag, strategy.GetInputPort("in_contact"))
     connect(
         reading.GetOutputPort("contact_point"), strategy.GetInputPort("contact_point")
     )
@@ -260,6 +282,7 @@ def system_rates(scenario: Scenario) -> dict[str, str]:
         "sensor_faults": f"{step} (an output of the sensor's reading)",
         "tip_push": step,
         "effort_monitor": step,
+        "contact_confirmation": step,
     }
 
 

@@ -96,6 +96,10 @@ class SensorConfig:
     mode: str = "contact_point"
     # Contact is declared above this normal force [N].
     force_threshold: float = 1.0
+    # The GP and the strategy take a contact only once the force has stayed
+    # above the threshold this long [s] (a debounce against noise crossing
+    # it for a reading or two; docs/reliability.md); 0 = at once, the paper.
+    contact_confirm_time: float = 0.0
 
 
 @dc.dataclass
@@ -511,6 +515,13 @@ def validate_scenario(s: Scenario) -> None:
             f"controller.{key} must be a number >= 0, got {value}",
         )
     _validate_faults(s.faults)
+    _check(
+        isinstance(s.sensor.contact_confirm_time, (int, float))
+        and math.isfinite(s.sensor.contact_confirm_time)
+        and s.sensor.contact_confirm_time >= 0,
+        f"sensor.contact_confirm_time must be a number >= 0, got "
+        f"{s.sensor.contact_confirm_time}",
+    )
     for key in ("camera_position", "camera_target"):
         value = getattr(s.viewer, key)
         if value is not None:

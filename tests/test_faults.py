@@ -200,3 +200,34 @@ def test_a_faulty_run_still_explores(tmp_path):
     assert 0.0 < s["faults"]["max_effort_ratio"] <= 1.0
     u = [x["uncertainty"] for x in record["samples"] if x["uncertainty"] is not None]
     assert np.all(np.isfinite(u)) and u[-1] < u[0]
+
+
+def test_contact_confirmation_needs_a_sustained_force():
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from drake_tactile.systems.sensor_faults import ContactConfirmation
+
+    # 3 N along z for one step at 0.05 s (a noise spike), then from 0.100 s
+    # to 0.200 s (a contact); zero otherwise.
+    breaks = [0.0, 0.05, 0.051, 0.1, 0.2, 0.3]
+    values = np.zeros((3, len(breaks)))
+    values[2, [1, 3]] = 3.0
+    force = PiecewisePolynomial.ZeroOrderHold(breaks, values)
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(force))
+    confirm = builder.AddSystem(
+        ContactConfirmation(force_threshold=1.0, confirm_time=0.005, period=1e-3)
+    )
+    builder.Connect(source.get_output_port(), confirm.GetInputPort("contact_force"))
+    simulator = Simulator(builder.Build())
+    flags = {}
+    for k in range(1, 300):
+        t = k * 1e-3
+        simulator.AdvanceTo(t)
+        context = confirm.GetMyContextFromRoot(simulator.get_context())
+        flags[k] = confirm.GetOutputPort("in_contact").Eval(context)[0]
+    assert all(flags[k] == 0.0 for k in range(40, 60))  # the spike is ignored
+    assert all(flags[k] == 0.0 for k in range(100, 104))  # not yet confirmed
+    assert all(flags[k] == 1.0 for k in range(105, 200))  # confirmed
+    assert all(flags[k] == 0.0 for k in range(200, 300))  # cleared at once
