@@ -222,10 +222,6 @@ class ControllerConfig:
     # Inside the height limits' bands, drop the part of the strategy's
     # direction that points into the limit (tasks.height_limited_direction).
     slide_along_height_limits: bool = False
-    # With slide_along_height_limits: where the limited step stalls (its
-    # tangent part under half the strategy's step), step along the limit at
-    # constant height instead (tasks.height_following_direction).
-    follow_height_limits: bool = False
     # A virtual wall at robot.min_tip_height / max_tip_height in the 1 kHz
     # joint controller, outside the compliance projector
     # (control/height_wall.py): stiffness [N/m] (0 = off), damping [N s/m].

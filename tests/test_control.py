@@ -27,7 +27,6 @@ from drake_tactile.control.tasks import (
     blend_normal,
     contact_velocity_task,
     force_gate,
-    height_following_direction,
     height_limit_task,
     height_limited_direction,
     joint_limit_task,
@@ -780,39 +779,3 @@ def test_height_limited_direction_slides_along_the_limit():
     np.testing.assert_allclose(edge, d, atol=1e-8)
     # The input is not modified.
     assert d[2] == -0.03
-
-
-def test_height_following_direction_steps_along_a_stalled_limit():
-    wall = np.array([1.0, 0.0, 0.0])  # a wall facing +x: h = n x e_z = -y
-    # Not stalled: the limited step's tangent part is long enough.
-    d = np.array([0.0, 0.03, -0.01])
-    step, sign = height_following_direction(d, 0.04, wall, 0.0)
-    np.testing.assert_array_equal(step, d)
-    assert sign == 0.0
-    # Fully removed (the strategy pointed straight down the wall): along h,
-    # the first time +1, then the side it followed before.
-    step, sign = height_following_direction(np.zeros(3), 0.04, wall, 0.0)
-    np.testing.assert_allclose(step, [0.0, -0.04, 0.0])
-    assert sign == 1.0
-    step, sign = height_following_direction(np.zeros(3), 0.04, wall, -1.0)
-    np.testing.assert_allclose(step, [0.0, 0.04, 0.0])
-    assert sign == -1.0
-    # A clear tangent part (|t . h| > length / 4) picks the side, whatever
-    # came before, and the step keeps the strategy's length.
-    step, sign = height_following_direction([0.0, 0.015, 0.0], 0.04, wall, 1.0)
-    np.testing.assert_allclose(step, [0.0, 0.04, 0.0])
-    assert sign == -1.0
-    # The normal part of the limited step is projected out first.
-    step, _ = height_following_direction([0.005, 0.0, 0.0], 0.04, wall, 1.0)
-    np.testing.assert_allclose(step, [0.0, -0.04, 0.0])
-    # A slanted wall: the step is horizontal and tangent, of the same length.
-    slanted = np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0)
-    step, _ = height_following_direction(np.zeros(3), 0.04, slanted, 0.0)
-    assert step @ slanted == pytest.approx(0.0, abs=1e-15)
-    assert step[2] == pytest.approx(0.0, abs=1e-15)
-    assert np.linalg.norm(step) == pytest.approx(0.04)
-    # A horizontal tangent plane has no direction along the limit.
-    flat = np.array([0.0, 0.0, 1.0])
-    step, sign = height_following_direction(np.zeros(3), 0.04, flat, 0.0)
-    np.testing.assert_array_equal(step, np.zeros(3))
-    assert sign == 0.0

@@ -193,47 +193,6 @@ def height_limited_direction(
     return d
 
 
-def height_following_direction(
-    d_limited: np.ndarray,
-    length: float,
-    n: np.ndarray,
-    previous_sign: float,
-) -> tuple[np.ndarray, float]:
-    """A step along a height limit where the limited step has stalled.
-
-    ``d_limited`` is the strategy's direction after
-    :func:`height_limited_direction`, ``length`` the strategy's step length
-    before it. When the limited step's part in the tangent plane of ``n``
-    is shorter than half of ``length`` (the strategy points mostly into the
-    limit, e.g. down a wall that the lower limit cuts), the step becomes
-    that part plus ``length`` along the horizontal tangent
-    h = unit(n x e_z), rescaled to ``length``: the tip follows the limit
-    at constant height instead of standing still. The sign along h is the
-    tangent part's where that is clear (|t . h| > length / 4), else the
-    previous one (``previous_sign``, +1 or -1; 0: none yet, taken as +1),
-    so it does not dither. Returns (step (3,), sign); the step is
-    ``d_limited`` and the sign 0 where the limited step has not stalled or
-    the tangent plane is horizontal.
-    """
-    d_limited = np.asarray(d_limited, dtype=float).reshape(3)
-    n = np.asarray(n, dtype=float).reshape(3)
-    t = tangent_projector(n) @ d_limited
-    if not length > 0.0 or float(np.sqrt(t @ t)) >= 0.5 * length:
-        return d_limited, 0.0
-    h = np.cross(n, [0.0, 0.0, 1.0])
-    norm = float(np.sqrt(h @ h))
-    if norm < 1e-6:
-        return d_limited, 0.0
-    h /= norm
-    along = float(t @ h)
-    if abs(along) > 0.25 * length:
-        sign = 1.0 if along > 0 else -1.0
-    else:
-        sign = previous_sign if previous_sign != 0.0 else 1.0
-    step = t + sign * length * h
-    return step * (length / float(np.sqrt(step @ step))), sign
-
-
 def measured_contact_normal(
     x: np.ndarray,
     force: np.ndarray,

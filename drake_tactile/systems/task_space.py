@@ -12,7 +12,6 @@ from drake_tactile.control.tasks import (
     blend_normal,
     contact_velocity_task,
     force_gate,
-    height_following_direction,
     height_limit_task,
     height_limited_direction,
     joint_limit_task,
@@ -113,9 +112,6 @@ class TaskSpaceController(LeafSystem):
         # [the last measured contact point (3), 1 once there is one]; kept
         # for lost_contact_normal only.
         self._last_contact = self.DeclareDiscreteState(np.zeros(4))
-        # The side along a height limit last followed (+1 / -1; 0: none);
-        # follow_height_limits only.
-        self._follow_sign = self.DeclareDiscreteState(np.zeros(1))
         self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
         self.DeclareStateOutputPort("desired_state", self._desired)
         self.DeclareStateOutputPort("surface_normal", self._normal)
@@ -161,7 +157,6 @@ class TaskSpaceController(LeafSystem):
                     n = blend_normal(n, measured, c.measured_normal_weight)
             direction = self._direction.Eval(context)
             if c.slide_along_height_limits and limited:
-                length = float(np.linalg.norm(direction))
                 direction = height_limited_direction(
                     direction,
                     float(x[2]),
@@ -169,15 +164,6 @@ class TaskSpaceController(LeafSystem):
                     spec.max_tip_height,
                     spec.height_limit_margin,
                 )
-                if c.follow_height_limits:
-                    previous = context.get_discrete_state(self._follow_sign)[0]
-                    direction, sign = height_following_direction(
-                        direction, length, n, previous
-                    )
-                    if sign != 0.0:
-                        discrete_state.get_mutable_vector(self._follow_sign).SetAtIndex(
-                            0, sign
-                        )
             step = force_gate(force, c.gate_force) * direction
         else:
             n = -self._approach
