@@ -26,15 +26,13 @@ from drake_tactile.scenario import Scenario, scenario_object
 from drake_tactile.scene import add_scene
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
-from drake_tactile.systems.monitor import ExplorationMonitor
-from drake_tactile.systems.sensor_faults import (
-    ContactConfirmation,
-    EffortMonitor,
-    SensorFaults,
-    TipPush,
-)
+from drake_tactile.systems.monitor import EffortMonitor, ExplorationMonitor
+from drake_tactile.systems.sensor_faults import SensorFaults, TipPush
 from drake_tactile.systems.strategy import ExplorationStrategy
-from drake_tactile.systems.tactile_sensor import add_tactile_sensor
+from drake_tactile.systems.tactile_sensor import (
+    ContactConfirmation,
+    add_tactile_sensor,
+)
 from drake_tactile.systems.task_space import TaskSpaceController
 
 SUBSYSTEMS = (

@@ -206,7 +206,7 @@ def test_contact_confirmation_needs_a_sustained_force():
     from pydrake.systems.primitives import TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
-    from drake_tactile.systems.sensor_faults import ContactConfirmation
+    from drake_tactile.systems.tactile_sensor import ContactConfirmation
 
     # 3 N along z for one step at 0.05 s (a noise spike), then from 0.100 s
     # to 0.200 s (a contact); zero otherwise.

@@ -89,3 +89,40 @@ class ExplorationMonitor(LeafSystem):
             s[self._MAX_FORCE] = max(s[self._MAX_FORCE], force)
         discrete_state.get_mutable_vector(self._state).SetFromVector(s)
         return EventStatus.Succeeded()
+
+
+class EffortMonitor(LeafSystem):
+    """The largest |u_i| / effort limit_i of the commanded actuation at
+    every plant step, against the robot's JointActuator effort limits
+    (issue 14). MultibodyPlant clips the actuation it applies at those
+    limits (checked: a 10 N m command on a 1 N m actuator accelerates as
+    1 N m, TAMSI and SAP), so the applied torques are always within them;
+    a ratio above 1 says the controller asked for more and saturated.
+
+    .. pydrake_system::
+
+        name: EffortMonitor
+        input_ports:
+        - actuation
+        output_ports:
+        - max_effort_ratio
+    """
+
+    def __init__(self, *, effort_limits, period: float):
+        super().__init__()
+        limits = np.asarray(effort_limits, dtype=float)
+        self._inverse = np.where(np.isfinite(limits), 1.0 / limits, 0.0)
+        self._actuation = self.DeclareVectorInputPort("actuation", len(limits))
+        self._max = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareVectorOutputPort(
+            "max_effort_ratio",
+            1,
+            lambda c, out: out.SetFromVector(c.get_discrete_state(self._max).value()),
+            prerequisites_of_calc={self.discrete_state_ticket(self._max)},
+        )
+
+    def _update(self, context, discrete_state):
+        ratio = float(np.max(np.abs(self._actuation.Eval(context)) * self._inverse))
+        previous = context.get_discrete_state(self._max)[0]
+        discrete_state.get_mutable_vector(self._max).SetAtIndex(0, max(previous, ratio))

@@ -1,4 +1,5 @@
-"""Faults between the touch sensor and its readers, and pushes on the tip."""
+"""Faults: between the touch sensor and its readers, a push on the tip,
+and the object nudged in the context (``scenario.faults``)."""
 
 from __future__ import annotations
 
@@ -124,58 +125,6 @@ class SensorFaults(LeafSystem):
         value.set_value(faults.Reading(force=force, point=point))
 
 
-class ContactConfirmation(LeafSystem):
-    """The contact flag, set only once the force has stayed above the
-    threshold for ``confirm_time`` [s] (counted at every plant step) and
-    cleared at once when it falls below: a debounce against noise that
-    crosses the threshold for a reading or two. Without it, a 0.3 N
-    per-axis force noise crossed the 1 N threshold at a 5 Hz sample during
-    the approach and the GP started from a phantom surface in free space
-    (docs/reliability.md).
-
-    .. pydrake_system::
-
-        name: ContactConfirmation
-        input_ports:
-        - contact_force
-        output_ports:
-        - in_contact
-    """
-
-    def __init__(self, *, force_threshold: float, confirm_time: float, period: float):
-        super().__init__()
-        self._threshold = float(force_threshold)
-        self._needed = max(1, round(float(confirm_time) / float(period)))
-        self._force = self.DeclareVectorInputPort("contact_force", 3)
-        self._count = self.DeclareDiscreteState(1)  # steps above the threshold
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "in_contact",
-            1,
-            self._calc,
-            prerequisites_of_calc={
-                self.discrete_state_ticket(self._count),
-                self.input_port_ticket(self._force.get_index()),
-            },
-        )
-
-    def _above(self, context) -> bool:
-        f = self._force.Eval(context)
-        return float(np.sqrt(f @ f)) > self._threshold
-
-    def _update(self, context, discrete_state):
-        count = context.get_discrete_state(self._count)[0]
-        count = count + 1.0 if self._above(context) else 0.0
-        discrete_state.get_mutable_vector(self._count).SetAtIndex(
-            0, min(count, float(self._needed))
-        )
-
-    def _calc(self, context, output):
-        count = context.get_discrete_state(self._count)[0]
-        confirmed = self._above(context) and count >= self._needed
-        output.SetAtIndex(0, float(confirmed))
-
-
 class TipPush(LeafSystem):
     """An external force on the tip body from ``start`` for ``duration``
     [s] (issue 14's push that knocks the tip off the surface), for the
@@ -246,43 +195,6 @@ class TipPush(LeafSystem):
         elif not np.isnan(lost) and np.isnan(regained) and t >= self._end and touching:
             regained = t
         discrete_state.get_mutable_vector(self._times).SetFromVector([lost, regained])
-
-
-class EffortMonitor(LeafSystem):
-    """The largest |u_i| / effort limit_i of the commanded actuation at
-    every plant step, against the robot's JointActuator effort limits
-    (issue 14). MultibodyPlant clips the actuation it applies at those
-    limits (checked: a 10 N m command on a 1 N m actuator accelerates as
-    1 N m, TAMSI and SAP), so the applied torques are always within them;
-    a ratio above 1 says the controller asked for more and saturated.
-
-    .. pydrake_system::
-
-        name: EffortMonitor
-        input_ports:
-        - actuation
-        output_ports:
-        - max_effort_ratio
-    """
-
-    def __init__(self, *, effort_limits, period: float):
-        super().__init__()
-        limits = np.asarray(effort_limits, dtype=float)
-        self._inverse = np.where(np.isfinite(limits), 1.0 / limits, 0.0)
-        self._actuation = self.DeclareVectorInputPort("actuation", len(limits))
-        self._max = self.DeclareDiscreteState(1)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "max_effort_ratio",
-            1,
-            lambda c, out: out.SetFromVector(c.get_discrete_state(self._max).value()),
-            prerequisites_of_calc={self.discrete_state_ticket(self._max)},
-        )
-
-    def _update(self, context, discrete_state):
-        ratio = float(np.max(np.abs(self._actuation.Eval(context)) * self._inverse))
-        previous = context.get_discrete_state(self._max)[0]
-        discrete_state.get_mutable_vector(self._max).SetAtIndex(0, max(previous, ratio))
 
 
 def nudge_object(diagram, root_context, offset) -> None:

@@ -252,6 +252,58 @@ class TactileSensor(LeafSystem):
         output.SetFromVector(self._tip_pose(context).translation())
 
 
+class ContactConfirmation(LeafSystem):
+    """The contact flag, set only once the force has stayed above the
+    threshold for ``confirm_time`` [s] (counted at every plant step) and
+    cleared at once when it falls below: a debounce against noise that
+    crosses the threshold for a reading or two. Without it, a 0.3 N
+    per-axis force noise crossed the 1 N threshold at a 5 Hz sample during
+    the approach and the GP started from a phantom surface in free space
+    (docs/reliability.md).
+
+    .. pydrake_system::
+
+        name: ContactConfirmation
+        input_ports:
+        - contact_force
+        output_ports:
+        - in_contact
+    """
+
+    def __init__(self, *, force_threshold: float, confirm_time: float, period: float):
+        super().__init__()
+        self._threshold = float(force_threshold)
+        self._needed = max(1, round(float(confirm_time) / float(period)))
+        self._force = self.DeclareVectorInputPort("contact_force", 3)
+        self._count = self.DeclareDiscreteState(1)  # steps above the threshold
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareVectorOutputPort(
+            "in_contact",
+            1,
+            self._calc,
+            prerequisites_of_calc={
+                self.discrete_state_ticket(self._count),
+                self.input_port_ticket(self._force.get_index()),
+            },
+        )
+
+    def _above(self, context) -> bool:
+        f = self._force.Eval(context)
+        return float(np.sqrt(f @ f)) > self._threshold
+
+    def _update(self, context, discrete_state):
+        count = context.get_discrete_state(self._count)[0]
+        count = count + 1.0 if self._above(context) else 0.0
+        discrete_state.get_mutable_vector(self._count).SetAtIndex(
+            0, min(count, float(self._needed))
+        )
+
+    def _calc(self, context, output):
+        count = context.get_discrete_state(self._count)[0]
+        confirmed = self._above(context) and count >= self._needed
+        output.SetAtIndex(0, float(confirmed))
+
+
 def add_tactile_sensor(
     builder, plant, *, tip_body, tip_radius: float, config: SensorConfig, name: str
 ) -> TactileSensor:
