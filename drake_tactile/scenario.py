@@ -458,6 +458,23 @@ def _check(condition: bool, message: str) -> None:
         raise ScenarioError(message)
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def _positive(value, what: str) -> None:
+    _check(
+        _is_number(value) and value > 0,
+        f"{what} must be a positive number, got {value}",
+    )
+
+
+def _nonnegative(value, what: str) -> None:
+    _check(
+        _is_number(value) and value >= 0, f"{what} must be a number >= 0, got {value}"
+    )
+
+
 def _finite_vector(values, size: int, what: str) -> None:
     _check(
         values is not None
@@ -505,19 +522,9 @@ def validate_scenario(s: Scenario) -> None:
         "than the limit task's two 1 cm bands",
     )
     for key in ("height_wall_stiffness", "height_wall_damping"):
-        value = getattr(s.controller, key)
-        _check(
-            isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
-            f"controller.{key} must be a number >= 0, got {value}",
-        )
+        _nonnegative(getattr(s.controller, key), f"controller.{key}")
+    _nonnegative(s.sensor.contact_confirm_time, "sensor.contact_confirm_time")
     _validate_faults(s.faults)
-    _check(
-        isinstance(s.sensor.contact_confirm_time, (int, float))
-        and math.isfinite(s.sensor.contact_confirm_time)
-        and s.sensor.contact_confirm_time >= 0,
-        f"sensor.contact_confirm_time must be a number >= 0, got "
-        f"{s.sensor.contact_confirm_time}",
-    )
     for key in ("camera_position", "camera_target"):
         value = getattr(s.viewer, key)
         if value is not None:
@@ -544,10 +551,7 @@ def validate_scenario(s: Scenario) -> None:
         ("stop.max_travel", s.stop.max_travel),
         ("stop.max_sim_time", s.stop.max_sim_time),
     ]:
-        _check(
-            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
-            f"{what} must be a positive number, got {value}",
-        )
+        _positive(value, what)
     if s.strategy.acquisition == "normal_finding":
         _check(
             len(s.strategy.desired_normals) > 0,
@@ -568,11 +572,7 @@ def _validate_faults(f: FaultConfig) -> None:
         "push_start",
         "nudge_time",
     ):
-        value = getattr(f, key)
-        _check(
-            isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
-            f"faults.{key} must be a number >= 0, got {value}",
-        )
+        _nonnegative(getattr(f, key), f"faults.{key}")
     for key in ("dropout_fraction", "spurious_fraction"):
         value = getattr(f, key)
         _check(
@@ -585,11 +585,7 @@ def _validate_faults(f: FaultConfig) -> None:
         "push_duration",
         "nudge_duration",
     ):
-        value = getattr(f, key)
-        _check(
-            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
-            f"faults.{key} must be a positive number, got {value}",
-        )
+        _positive(getattr(f, key), f"faults.{key}")
     _finite_vector(f.push_force, 3, "faults.push_force")
     _finite_vector(f.nudge_offset, 3, "faults.nudge_offset")
 
