@@ -222,6 +222,10 @@ class ControllerConfig:
     # Inside the height limits' bands, drop the part of the strategy's
     # direction that points into the limit (tasks.height_limited_direction).
     slide_along_height_limits: bool = False
+    # Inside the height limits' bands, drop the part of the contact push
+    # (-n, eq. 11) that points into the limit, and use that normal for the
+    # tasks and the compliance (tasks.height_limited_normal).
+    level_push_at_height_limits: bool = False
     # A virtual wall at robot.min_tip_height / max_tip_height in the 1 kHz
     # joint controller, outside the compliance projector
     # (control/height_wall.py): stiffness [N/m] (0 = off), damping [N s/m].

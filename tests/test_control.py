@@ -29,6 +29,7 @@ from drake_tactile.control.tasks import (
     force_gate,
     height_limit_task,
     height_limited_direction,
+    height_limited_normal,
     joint_limit_task,
     measured_contact_normal,
     pointing_task,
@@ -779,3 +780,27 @@ def test_height_limited_direction_slides_along_the_limit():
     np.testing.assert_allclose(edge, d, atol=1e-8)
     # The input is not modified.
     assert d[2] == -0.03
+
+
+def test_height_limited_normal_levels_the_push_at_the_limit():
+    kw = dict(z_min=0.575, z_max=0.80, margin=0.01)
+    # The outward normal of a wall flaring out toward its foot: the push -n
+    # points inward and down.
+    n = np.array([0.8, 0.0, 0.6])
+    # Above the band: unchanged.
+    np.testing.assert_array_equal(height_limited_normal(n, 0.60, **kw), n)
+    # At the lower limit the push is horizontal, toward the wall.
+    np.testing.assert_allclose(height_limited_normal(n, 0.575, **kw), [1, 0, 0])
+    # Half-way into the band: half the push's downward part, normalised.
+    half = np.array([0.8, 0.0, 0.3]) / np.hypot(0.8, 0.3)
+    np.testing.assert_allclose(height_limited_normal(n, 0.58, **kw), half)
+    # A push pointing up, away from the lower limit, keeps its normal; at the
+    # ceiling the upward push is levelled instead.
+    under = np.array([0.6, 0.0, -0.8])
+    np.testing.assert_allclose(height_limited_normal(under, 0.575, **kw), under)
+    np.testing.assert_allclose(height_limited_normal(under, 0.80, **kw), [1, 0, 0])
+    # A push straight into the limit has nothing left: n is kept.
+    np.testing.assert_allclose(height_limited_normal([0, 0, 1.0], 0.575, **kw), [0, 0, 1])
+    # Always a unit vector; continuous at the band's edge.
+    edge = height_limited_normal(n, 0.585 - 1e-9, **kw)
+    np.testing.assert_allclose(edge, n, atol=1e-7)

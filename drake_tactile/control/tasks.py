@@ -30,6 +30,7 @@ __all__ = [
     "force_gate",
     "height_limit_task",
     "height_limited_direction",
+    "height_limited_normal",
     "joint_limit_task",
     "measured_contact_normal",
     "pointing_task",
@@ -191,6 +192,32 @@ def height_limited_direction(
         w = min(max((z - (z_max - margin)) / margin, 0.0), 1.0)
         d[2] *= 1.0 - w
     return d
+
+
+def height_limited_normal(
+    n: np.ndarray,
+    z: float,
+    z_min: float | None,
+    z_max: float | None,
+    margin: float,
+) -> np.ndarray:
+    """The outward normal n (3,) whose push -n has lost its part into a limit.
+
+    The contact push of (11) acts along -n. Inside a height limit's band the
+    part of -n that points into the limit is scaled down as
+    :func:`height_limited_direction` scales the strategy's direction, and
+    the result is normalised again: at the lower limit a push down a
+    flaring wall or back to a contact below the limit becomes a horizontal
+    push, which reaches the object instead of pressing the tip into the
+    limit. Where nothing is left (a push straight into the limit) n is
+    returned unchanged. Continuous in n and z away from that case.
+    """
+    n = _unit(n)
+    push = height_limited_direction(-n, z, z_min, z_max, margin)
+    norm = float(np.sqrt(push @ push))
+    if not norm > 1e-3:
+        return n
+    return -push / norm
 
 
 def measured_contact_normal(

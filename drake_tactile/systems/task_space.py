@@ -14,6 +14,7 @@ from drake_tactile.control.tasks import (
     force_gate,
     height_limit_task,
     height_limited_direction,
+    height_limited_normal,
     joint_limit_task,
     measured_contact_normal,
     pointing_task,
@@ -47,7 +48,9 @@ class TaskSpaceController(LeafSystem):
     (``tasks.measured_contact_normal``), so m does not jump at lift-off and
     the push heads back to where the object was last felt. With
     ``slide_along_height_limits`` the strategy's direction loses its part
-    into a height limit inside the limit's band. With ``height_wall_only``
+    into a height limit inside the limit's band; with
+    ``level_push_at_height_limits`` the normal does too, so the push -n
+    does not press the tip into the limit. With ``height_wall_only``
     (and the joint controller's height wall on) the IK's height-limit task
     is left out: the wall alone holds the limits.
 
@@ -165,6 +168,14 @@ class TaskSpaceController(LeafSystem):
                     spec.height_limit_margin,
                 )
             step = force_gate(force, c.gate_force) * direction
+            if c.level_push_at_height_limits and limited:
+                n = height_limited_normal(
+                    n,
+                    float(x[2]),
+                    spec.min_tip_height,
+                    spec.max_tip_height,
+                    spec.height_limit_margin,
+                )
         else:
             n = -self._approach
 
