@@ -224,7 +224,8 @@ class ControllerConfig:
     slide_along_height_limits: bool = False
     # Inside the height limits' bands, drop the part of the contact push
     # (-n, eq. 11) that points into the limit, and use that normal for the
-    # tasks and the compliance (tasks.height_limited_normal).
+    # IK's tasks; the compliance (22) keeps the unlevelled normal
+    # (tasks.height_limited_normal).
     level_push_at_height_limits: bool = False
     # A virtual wall at robot.min_tip_height / max_tip_height in the 1 kHz
     # joint controller, outside the compliance projector

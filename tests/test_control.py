@@ -800,7 +800,8 @@ def test_height_limited_normal_levels_the_push_at_the_limit():
     np.testing.assert_allclose(height_limited_normal(under, 0.575, **kw), under)
     np.testing.assert_allclose(height_limited_normal(under, 0.80, **kw), [1, 0, 0])
     # A push straight into the limit has nothing left: n is kept.
-    np.testing.assert_allclose(height_limited_normal([0, 0, 1.0], 0.575, **kw), [0, 0, 1])
+    straight = height_limited_normal([0, 0, 1.0], 0.575, **kw)
+    np.testing.assert_allclose(straight, [0, 0, 1])
     # Always a unit vector; continuous at the band's edge.
     edge = height_limited_normal(n, 0.585 - 1e-9, **kw)
     np.testing.assert_allclose(edge, n, atol=1e-7)

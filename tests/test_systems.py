@@ -1526,6 +1526,31 @@ def test_task_space_lost_contact_normal_points_back_to_the_last_contact(remember
     np.testing.assert_allclose(n, expected, atol=1e-12)
 
 
+@pytest.mark.parametrize("level", [False, True])
+def test_level_push_at_height_limits_pushes_horizontally_at_the_floor(level):
+    """The tip at its lower height limit against a wall whose outward normal
+    tilts up (measured force along (0.6, 0, 0.8)): the push (11) asks for
+    push_speed along -n, down into the limit; with
+    ``level_push_at_height_limits`` it asks for the same speed horizontally,
+    toward the wall. The compliance normal (``surface_normal``) is the
+    unlevelled one either way."""
+    n = np.array([0.6, 0.0, 0.8])
+    config = ControllerConfig(
+        measured_normal_weight=1.0, level_push_at_height_limits=level
+    )
+    low = {"min_tip_height": _TIP[2]}
+    plant, spec, config, _, q, _, qdot, normal = task_space_sim(
+        1.0, np.zeros(3), 3.0 * n, spec_changes=low, config=config
+    )
+    _, J = tip_jacobian(plant, spec, q)
+    push = np.array([1.0, 0.0, 0.0]) if level else n
+    # (to the IK's regularisation, 1e-4 relative)
+    np.testing.assert_allclose(
+        J @ qdot, -config.push_speed * push, rtol=1e-3, atol=1e-6
+    )
+    np.testing.assert_allclose(normal, n, atol=1e-12)
+
+
 def test_height_wall_only_leaves_the_ik_height_task_out():
     """Below its band the IK's height-limit task moves q*; with the joint
     controller's wall on and ``height_wall_only`` the task is left out and

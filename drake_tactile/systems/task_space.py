@@ -49,8 +49,9 @@ class TaskSpaceController(LeafSystem):
     the push heads back to where the object was last felt. With
     ``slide_along_height_limits`` the strategy's direction loses its part
     into a height limit inside the limit's band; with
-    ``level_push_at_height_limits`` the normal does too, so the push -n
-    does not press the tip into the limit. With ``height_wall_only``
+    ``level_push_at_height_limits`` the tasks' normal does too, so the push
+    -n does not press the tip into the limit (``surface_normal``, for the
+    compliance, stays the unlevelled one). With ``height_wall_only``
     (and the joint controller's height wall on) the IK's height-limit task
     is left out: the wall alone holds the limits.
 
@@ -168,6 +169,7 @@ class TaskSpaceController(LeafSystem):
                     spec.height_limit_margin,
                 )
             step = force_gate(force, c.gate_force) * direction
+            n_compliance = n
             if c.level_push_at_height_limits and limited:
                 n = height_limited_normal(
                     n,
@@ -178,6 +180,7 @@ class TaskSpaceController(LeafSystem):
                 )
         else:
             n = -self._approach
+            n_compliance = n
 
         tasks = [
             contact_velocity_task(x, Jc, n, c.push_speed, c.push_weight),
@@ -226,7 +229,7 @@ class TaskSpaceController(LeafSystem):
         desired[cols] = q_star_c
         desired[self._nq + cols] = qdot_star_c
         discrete_state.get_mutable_vector(self._desired).SetFromVector(desired)
-        discrete_state.get_mutable_vector(self._normal).SetFromVector(n)
+        discrete_state.get_mutable_vector(self._normal).SetFromVector(n_compliance)
         return EventStatus.Succeeded()
 
     def _pointing_task(self, q, n, cols):
