@@ -7,9 +7,9 @@
 #   max_tip_height at the arm's reach instead of the bowl's rim;
 # - gp: the extraction box is the arm's reachable region above the range
 #   restriction, not a box fitted around the bowl;
-# - controller: the three options of docs/controller.md section 7 (the
+# - controller: the four options of docs/controller.md section 7 (the
 #   1 kHz height wall, the lost-contact normal, sliding along the height
-#   limits).
+#   limits, the push levelled at the height limits).
 # Results (before and after): docs/results.md.
 #   drake-tactile sweep sweeps/robust_pr2_unseen.yaml --out out/sweeps/robust_pr2_unseen
 name: robust_pr2_unseen
@@ -24,6 +24,7 @@ set:
   - controller.height_wall_damping=50.0
   - controller.lost_contact_normal=true
   - controller.slide_along_height_limits=true
+  - controller.level_push_at_height_limits=true
 objects:
   # Positions: the centre of the foot on the table top (z 0.52 m).
   - {shape: salad_bowl, diameter: 0.32, height: 0.075, position: [0.55, -0.19, 0.52]}
