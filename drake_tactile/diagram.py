@@ -31,6 +31,7 @@ from drake_tactile.systems.sensor_faults import SensorFaults, TipPush
 from drake_tactile.systems.strategy import ExplorationStrategy
 from drake_tactile.systems.tactile_sensor import (
     ContactConfirmation,
+    ReadingHold,
     add_tactile_sensor,
 )
 from drake_tactile.systems.task_space import TaskSpaceController
@@ -151,6 +152,18 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
         )
         for name in ("contact_point", "contact_force", "tip_position"):
             connect(sensor.GetOutputPort(name), reading.GetInputPort(name))
+        if faults.dropout_fraction > 0 and scenario.sensor.hold_missing_time > 0:
+            hold = builder.AddNamedSystem(
+                "reading_hold",
+                ReadingHold(
+                    force_threshold=scenario.sensor.force_threshold,
+                    hold_time=scenario.sensor.hold_missing_time,
+                    period=scenario.time_step,
+                ),
+            )
+            for name in ("contact_point", "contact_force", "reading_valid"):
+                connect(reading.GetOutputPort(name), hold.GetInputPort(name))
+            reading = hold
     if faults.push_on():
         push = builder.AddNamedSystem(
             "tip_push",
@@ -281,6 +294,7 @@ def system_rates(scenario: Scenario) -> dict[str, str]:
         "tip_push": step,
         "effort_monitor": step,
         "contact_confirmation": step,
+        "reading_hold": step,
     }
 
 

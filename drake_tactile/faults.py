@@ -5,7 +5,9 @@ What real touch sensors do to a reading, so a run can be tried against it
 
 - noise on the force (every 1 kHz reading) and on the contact point;
 - dropouts: windows of time in which the sensor reports nothing (no contact,
-  zero force), as a stalled bus or a missed packet does;
+  zero force), as a stalled bus or a missed packet does; the reading is
+  flagged missing (``Reading.valid``), as a driver that sees no new packet
+  knows;
 - spurious contacts: windows in free space in which the sensor reports a
   contact that is not there, with a force just above the threshold and a
   point on the tip sphere.
@@ -52,10 +54,18 @@ def window_active(
 @dataclass(frozen=True)
 class Reading:
     """One reading of the touch sensor: the force on the tip [N] and the
-    contact point [m], both in world."""
+    contact point [m], both in world; ``valid`` is False for a reading that
+    never arrived (a dropout)."""
 
     force: np.ndarray
     point: np.ndarray
+    valid: bool = True
+
+
+def dropout_active(seed: int, t: float, fraction: float, duration: float) -> bool:
+    """Whether the reading at time ``t`` [s] is missing: a dropout window of
+    ``duration`` [s], each one missing with probability ``fraction``."""
+    return window_active(seed, DROPOUT, t, duration, fraction)
 
 
 def corrupt_force(
@@ -70,7 +80,7 @@ def corrupt_force(
 ) -> np.ndarray:
     """The force reading at plant step ``step`` (time ``t``) with Gaussian
     noise of ``noise_std`` [N] per axis, or zero in a dropout window."""
-    if window_active(seed, DROPOUT, t, dropout_duration, dropout_fraction):
+    if dropout_active(seed, t, dropout_fraction, dropout_duration):
         return np.zeros(3)
     force = np.asarray(force, dtype=float)
     if noise_std > 0.0:
@@ -109,3 +119,18 @@ def spurious_reading(
     u /= np.linalg.norm(u)
     centre = np.asarray(centre, dtype=float)
     return Reading(force=magnitude * u, point=centre - radius * u)
+
+
+def nudge_moves(
+    offset, *, start: float, duration: float, time_step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The nudge as one equal move per plant step: the times [s] of the
+    moves and the move [m] made at each, ``offset`` in all over
+    ``duration`` from ``start``. Moving the object at every step is what a
+    steady motion looks like to a discrete plant; in coarser jumps each
+    one is an impact (50 moves of 0.4 mm for 2 cm in 0.5 s gave a 5.15 N
+    peak at the first, where one per 1 ms step gave 3.22 N;
+    docs/reliability.md)."""
+    count = max(1, round(float(duration) / float(time_step)))
+    times = float(start) + float(duration) * np.arange(count) / count
+    return times, np.asarray(offset, dtype=float) / count

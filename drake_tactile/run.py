@@ -29,6 +29,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_tactile.diagram import build_exploration_diagram
+from drake_tactile.faults import nudge_moves
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
 from drake_tactile.probing import LIFT_COST, probing_bounds, run_point_probing
@@ -44,8 +45,6 @@ from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_meas
 from drake_tactile.systems.sensor_faults import nudge_object
 from drake_tactile.systems.visualizer import camera_pose
 
-# The object's nudge (faults.nudge_offset) is made of this many equal moves.
-NUDGE_STEPS = 50
 # Chordal tolerance of the true object's mesh in surface.png [m].
 SURFACE_PNG_CHORD = 3e-3
 # The Meshcat button that ends a run cleanly.
@@ -338,12 +337,14 @@ def run(
     pending_error: BaseException | None = None
     log = _RunLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
     faults = scenario.faults
-    # The nudge, as NUDGE_STEPS equal moves over faults.nudge_duration.
-    nudges, nudge_step = [], np.asarray(faults.nudge_offset) / NUDGE_STEPS
+    # The nudge, one equal move per plant step over faults.nudge_duration.
+    nudges, nudge_step = [], np.zeros(3)
     if faults.nudge_on():
-        times = (
-            faults.nudge_time
-            + faults.nudge_duration * np.arange(NUDGE_STEPS) / NUDGE_STEPS
+        times, nudge_step = nudge_moves(
+            faults.nudge_offset,
+            start=faults.nudge_time,
+            duration=faults.nudge_duration,
+            time_step=scenario.time_step,
         )
         nudges = [float(t) for t in times if t >= t0]
     k = 0

@@ -100,6 +100,11 @@ class SensorConfig:
     # above the threshold this long [s] (a debounce against noise crossing
     # it for a reading or two; docs/reliability.md); 0 = at once, the paper.
     contact_confirm_time: float = 0.0
+    # When a reading is missing (faults.dropout_*: the driver got no new
+    # packet), the GP and the controllers keep the last one that came for
+    # at most this long [s], then read no contact (docs/reliability.md);
+    # 0 = they read the missing reading as zero force.
+    hold_missing_time: float = 0.05
 
 
 @dc.dataclass
@@ -236,6 +241,12 @@ class ControllerConfig:
     # holds the limits). Measured on robust_pr2_unseen: more contact and U,
     # but larger force peaks (docs/results.md); off in every shipped file.
     height_wall_only: bool = False
+    # A virtual wall in the 1 kHz joint controller inside each controlled
+    # joint's hard limits (control/joint_limit_wall.py): the band's width
+    # [rad or m] (0 = off), stiffness [N m/rad], damping [N m s/rad].
+    joint_limit_wall_band: float = 0.0
+    joint_limit_wall_stiffness: float = 20.0
+    joint_limit_wall_damping: float = 2.0
 
 
 @dc.dataclass
@@ -526,9 +537,16 @@ def validate_scenario(s: Scenario) -> None:
         f"robot.max_tip_height {hi} must exceed min_tip_height {lo} by more "
         "than the limit task's two 1 cm bands",
     )
-    for key in ("height_wall_stiffness", "height_wall_damping"):
+    for key in (
+        "height_wall_stiffness",
+        "height_wall_damping",
+        "joint_limit_wall_band",
+        "joint_limit_wall_stiffness",
+        "joint_limit_wall_damping",
+    ):
         _nonnegative(getattr(s.controller, key), f"controller.{key}")
     _nonnegative(s.sensor.contact_confirm_time, "sensor.contact_confirm_time")
+    _nonnegative(s.sensor.hold_missing_time, "sensor.hold_missing_time")
     _validate_faults(s.faults)
     for key in ("camera_position", "camera_target"):
         value = getattr(s.viewer, key)

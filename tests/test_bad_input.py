@@ -95,6 +95,7 @@ def test_malformed_yaml_file_is_one_line_and_status_2(tmp_path):
         ("faults.force_noise_std=-0.1", "faults.force_noise_std must be a number"),
         ("faults.push_duration=0", "faults.push_duration must be a positive"),
         ("faults.nudge_offset=[0.02, 0.0]", "faults.nudge_offset"),
+        ("sensor.hold_missing_time=-0.01", "sensor.hold_missing_time must be a"),
     ],
 )
 def test_bad_values_are_refused_before_any_output(

@@ -8,6 +8,7 @@ import pytest
 
 from drake_tactile.control.height_wall import height_wall_force, height_wall_torque
 from drake_tactile.control.ik import solve_ik
+from drake_tactile.control.joint_limit_wall import joint_limit_wall_torque
 from drake_tactile.control.joint_pd import (
     cartesian_compliant_stiffness,
     compliance_projector,
@@ -716,6 +717,40 @@ def test_height_wall_force_closed_form_and_continuity():
     assert height_wall_force(0.0, 0.0, **{**kw, "z_min": None}) == 0.0
     with pytest.raises(ValueError, match="margin"):
         height_wall_force(0.5, 0.0, **{**kw, "margin": 0.0})
+
+
+def test_joint_limit_wall_torque_closed_form_and_continuity():
+    lower = np.array([-2.094, -0.5, -np.inf])
+    upper = np.array([0.0, 1.4, np.inf])
+    kw = dict(band=0.1, stiffness=20.0, damping=2.0)
+    # Outside the bands, or on a joint without limits: nothing.
+    q = np.array([-1.0, 0.3, 100.0])
+    np.testing.assert_array_equal(
+        joint_limit_wall_torque(q, [5.0, -5.0, 5.0], lower, upper, **kw), 0.0
+    )
+    # 9 cm into the upper band at 2.4 rad/s toward the limit: k v + d (v/b) qdot.
+    tau = joint_limit_wall_torque([-0.01, 0.3, 0.0], [2.4, 0, 0], lower, upper, **kw)
+    np.testing.assert_allclose(tau, [-(20 * 0.09 + 2 * 0.9 * 2.4), 0.0, 0.0])
+    # Past the hard limit: the full damping; the lower side mirrored.
+    tau = joint_limit_wall_torque(
+        [0.02, -0.45, 0.0], [0.0, -1.0, 0], lower, upper, **kw
+    )
+    np.testing.assert_allclose(tau, [-20 * 0.12, 20 * 0.05 + 2 * 0.5 * 1.0, 0.0])
+    # Leaving fast: it never pushes a joint toward its limit.
+    tau = joint_limit_wall_torque(
+        [-0.01, -0.45, 0.0], [-50.0, 50.0, 0], lower, upper, **kw
+    )
+    np.testing.assert_array_equal(tau, 0.0)
+    # Continuous at the band's edge, at any speed.
+    for speed in (-3.0, 0.0, 3.0):
+        edge = joint_limit_wall_torque(
+            [-0.1 + 1e-9, 0.3, 0.0], [speed, 0, 0], lower, upper, **kw
+        )
+        assert np.abs(edge).max() < 1e-6
+    with pytest.raises(ValueError, match="band"):
+        joint_limit_wall_torque(
+            q, q, lower, upper, band=0.0, stiffness=1.0, damping=1.0
+        )
 
 
 def test_height_wall_torque_is_the_vertical_force_through_the_jacobian():

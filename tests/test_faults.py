@@ -137,6 +137,11 @@ def test_sensor_faults_in_a_simulator():
         out = _read(simulator, system, t)
         dropped = faults.window_active(5, faults.DROPOUT, t, 0.02, 0.3)
         assert out["in_contact"][0] == (0.0 if dropped else 1.0)
+        valid = system.GetOutputPort("reading_valid").Eval(
+            system.GetMyContextFromRoot(simulator.get_context())
+        )
+        assert valid[0] == (0.0 if dropped else 1.0)
+        assert dropped == faults.dropout_active(5, t, 0.3, 0.02)
         flags.append(out["in_contact"][0])
         if not dropped:
             np.testing.assert_array_equal(out["contact_force"], [0.0, 0.0, 3.0])
@@ -170,6 +175,44 @@ def test_nudge_moves_the_object_in_the_context():
     assert before == pytest.approx(0.05, abs=1e-6)
     nudge_object(diagram, context, [0.0, 0.0, 0.01])
     assert distance() == pytest.approx(before - 0.01, abs=1e-6)
+
+
+def test_nudge_moves_once_per_plant_step():
+    times, move = faults.nudge_moves(
+        [0.02, 0.0, -0.01], start=10.0, duration=0.5, time_step=1e-3
+    )
+    assert len(times) == 500
+    np.testing.assert_allclose(np.diff(times), 1e-3, rtol=1e-9)
+    assert times[0] == 10.0 and times[-1] < 10.5
+    np.testing.assert_allclose(len(times) * move, [0.02, 0.0, -0.01], rtol=1e-12)
+    # Shorter than a step: one move of the whole offset.
+    times, move = faults.nudge_moves(
+        [0.0, 0.0, 0.02], start=1.0, duration=1e-4, time_step=1e-3
+    )
+    assert list(times) == [1.0]
+    np.testing.assert_array_equal(move, [0.0, 0.0, 0.02])
+
+
+@pytest.mark.slow
+def test_a_nudge_into_the_tip_keeps_the_force_bounded(tmp_path):
+    """The box lifted 2 cm into the tip in 0.5 s, while the tip slides on
+    its top: the force stays within 1.5x the limit. (When the nudge moved
+    the box in 50 jumps of 0.4 mm, this run peaked at 5.78 N at the first
+    jump, against 3.29 N with one move per plant step.)"""
+    scenario = override_scenario(
+        load_scenario("box_greedy"),
+        [
+            "stop.max_sim_time=7.0",
+            "faults.nudge_offset=[0.0, 0.0, 0.02]",
+            "faults.nudge_time=6.0",
+        ],
+    )
+    record = run(scenario, tmp_path, progress=False)
+    s = record["summary"]
+    assert s["first_contact_time_s"] < 6.0
+    assert s["max_contact_force_n"] <= 1.5 * s["force_limit_n"]
+    touching = [x["in_contact"] for x in record["samples"] if x["time_s"] > 6.0]
+    assert len(touching) >= 4 and all(touching)
 
 
 @pytest.mark.slow
@@ -231,3 +274,62 @@ def test_contact_confirmation_needs_a_sustained_force():
     assert all(flags[k] == 0.0 for k in range(100, 104))  # not yet confirmed
     assert all(flags[k] == 1.0 for k in range(105, 200))  # confirmed
     assert all(flags[k] == 0.0 for k in range(200, 300))  # cleared at once
+
+
+def test_reading_hold_keeps_the_last_reading_for_the_hold_time():
+    from pydrake.systems.primitives import MatrixGain, TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from drake_tactile.systems.tactile_sensor import ReadingHold
+
+    # A reading per 1 ms step: force 2 + 10 t along z, point (t, 0, 0);
+    # missing (zero, reading_valid 0) at steps 0-4, 100-129 and 200-202.
+    missing = set(range(0, 5)) | set(range(100, 130)) | set(range(200, 203))
+    steps = np.arange(301)
+    t = steps * 1e-3
+    came = np.array([k not in missing for k in steps], dtype=float)
+    values = np.zeros((7, len(steps)))
+    values[0] = t * came
+    values[5] = (2.0 + 10.0 * t) * came
+    values[6] = came
+    builder = DiagramBuilder()
+    source = builder.AddSystem(
+        TrajectorySource(PiecewisePolynomial.ZeroOrderHold(t, values))
+    )
+    hold = builder.AddSystem(
+        ReadingHold(force_threshold=1.0, hold_time=0.010, period=1e-3)
+    )
+    for name, rows in [
+        ("contact_point", range(0, 3)),
+        ("contact_force", range(3, 6)),
+        ("reading_valid", [6]),
+    ]:
+        select = np.zeros((len(rows), 7))
+        for i, r in enumerate(rows):
+            select[i, r] = 1.0
+        gain = builder.AddSystem(MatrixGain(select))
+        builder.Connect(source.get_output_port(), gain.get_input_port())
+        builder.Connect(gain.get_output_port(), hold.GetInputPort(name))
+    simulator = Simulator(builder.Build())
+    out = {}
+    for k in range(1, 300):
+        simulator.AdvanceTo(k * 1e-3)
+        context = hold.GetMyContextFromRoot(simulator.get_context())
+        out[k] = (
+            hold.GetOutputPort("in_contact").Eval(context)[0],
+            hold.GetOutputPort("contact_point").Eval(context)[0],
+            hold.GetOutputPort("contact_force").Eval(context)[2],
+        )
+    # Before any reading came there is nothing to hold.
+    assert all(out[k] == (0.0, 0.0, 0.0) for k in range(1, 5))
+    # Readings that come pass through unchanged.
+    for k in (5, 50, 99, 130, 199, 203, 250):
+        assert out[k] == pytest.approx((1.0, k * 1e-3, 2.0 + 10.0 * k * 1e-3))
+    # Ten missing readings in a row (10 ms) read as the last one (step 99),
+    # the eleventh and later as what the sensor gave: nothing.
+    for k in range(100, 110):
+        assert out[k] == pytest.approx((1.0, 0.099, 2.99))
+    assert all(out[k] == (0.0, 0.0, 0.0) for k in range(110, 130))
+    # A later gap holds the reading before it (step 199).
+    for k in range(200, 203):
+        assert out[k] == pytest.approx((1.0, 0.199, 3.99))

@@ -1484,6 +1484,52 @@ def test_height_wall_holds_the_tip_where_the_compliance_gives_way(wall):
         assert z < spec.min_tip_height - 0.05
 
 
+@pytest.mark.parametrize("wall", [0.0, 2000.0])
+def test_joint_limit_wall_stops_a_joint_before_its_limit(wall):
+    """The cylinder robot's z joint pushed down (qdot* = -5 cm/s) with the
+    projector removing all of its stiffness, as in the height-wall test,
+    toward a lower joint limit 3 cm below: the 1 kHz joint-limit wall, a
+    1 cm band inside the limit, holds it at (lower + band) - F/k with
+    F = kd * 5 cm/s (closed form, at rest); without it the joint runs
+    through the limit (the plant has none on this joint)."""
+    builder = DiagramBuilder()
+    plant, spec, _ = cylinder_plant()
+    z0 = float(spec.q_nominal[2])
+    lower = np.array(spec.lower, dtype=float)
+    lower[2] = z0 - 0.03
+    spec = dataclasses.replace(spec, lower=lower)
+    config = ControllerConfig(
+        compliance=1.0,
+        joint_limit_wall_band=0.01 if wall > 0.0 else 0.0,
+        joint_limit_wall_stiffness=wall,
+        joint_limit_wall_damping=50.0,
+    )
+    plant = builder.AddSystem(plant)
+    controller = builder.AddSystem(joint_controller(plant, spec, config))
+    builder.Connect(
+        plant.get_state_output_port(), controller.GetInputPort("robot_state")
+    )
+    builder.Connect(
+        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
+    )
+    for name in ("desired_state", "surface_normal", "contact_force"):
+        builder.ExportInput(controller.GetInputPort(name), name)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    push = np.r_[spec.q_nominal, 0.0, 0.0, -0.05, 0.0, 0.0, 0.0]
+    diagram.GetInputPort("desired_state").FixValue(context, push)
+    diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
+    diagram.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    simulator.AdvanceTo(2.0)
+    z = plant.GetPositions(plant.GetMyContextFromRoot(context))[2]
+    if wall > 0.0:
+        force = config.kd_translation * 0.05
+        assert z == pytest.approx(lower[2] + 0.01 - force / wall, abs=1e-5)
+    else:
+        assert z < lower[2] - 0.02
+
+
 @pytest.mark.parametrize("remember", [False, True])
 def test_task_space_lost_contact_normal_points_back_to_the_last_contact(remember):
     """After lift-off the blended task normal is the GP normal alone, or,

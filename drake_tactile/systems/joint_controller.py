@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_tactile.control.height_wall import height_wall_force, height_wall_torque
+from drake_tactile.control.joint_limit_wall import joint_limit_wall_torque
 from drake_tactile.control.joint_pd import (
     cartesian_compliant_stiffness,
     compliant_stiffness,
@@ -39,7 +40,9 @@ class JointPdLimitForceController(LeafSystem):
     - u_w is the optional virtual wall on the tip height
       (``config.height_wall_stiffness`` > 0, control/height_wall.py): a
       vertical spring-damper at the spec's ``min_tip_height`` /
-      ``max_tip_height`` that the compliance projector does not weaken.
+      ``max_tip_height`` that the compliance projector does not weaken; and
+      the optional wall before each controlled joint's hard limit
+      (``config.joint_limit_wall_band`` > 0, control/joint_limit_wall.py).
     - tau_g cancels gravity on the robot when ``spec`` asks the controller to
       compensate it (the cylinder robot); the PR2's counterbalance is a
       separate system.
@@ -88,6 +91,10 @@ class JointPdLimitForceController(LeafSystem):
             proportional_gain=config.limit_force_proportional_gain,
         )
         self._dt = float(time_step)
+        self._joint_wall = config.joint_limit_wall_band > 0.0
+        if self._joint_wall and self._nq != self._nv:
+            raise ValueError("joint_limit_wall_band needs nq == nv")
+        self._controlled = np.asarray(spec.controlled, dtype=int)
         self._wall = config.height_wall_stiffness > 0.0 and (
             spec.min_tip_height is not None or spec.max_tip_height is not None
         )
@@ -176,6 +183,18 @@ class JointPdLimitForceController(LeafSystem):
                 margin=spec.height_limit_margin,
             )
             u_f = u_f + height_wall_torque(f_wall, J)
+        if self._joint_wall:
+            c, i = self._config, self._controlled
+            u_f = u_f.copy()
+            u_f[i] += joint_limit_wall_torque(
+                q[i],
+                v[i],
+                self._spec.lower,
+                self._spec.upper,
+                band=c.joint_limit_wall_band,
+                stiffness=c.joint_limit_wall_stiffness,
+                damping=c.joint_limit_wall_damping,
+            )
         tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f)
         if self._spec.controller_gravity_compensation:
             tau -= plant.CalcGravityGeneralizedForces(ctx)

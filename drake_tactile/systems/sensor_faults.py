@@ -18,7 +18,8 @@ class SensorFaults(LeafSystem):
     """What a faulty sensor reports, from the true reading (issue 14).
 
     Adds noise to the force and the contact point, drops readings (no
-    contact, zero force) and reports spurious contacts in free space, as
+    contact, zero force, and ``reading_valid`` 0: the reading never came)
+    and reports spurious contacts in free space, as
     :mod:`drake_tactile.faults` describes; ``in_contact`` is the corrupted
     force's magnitude against the threshold, as the sensor's own flag is.
     Every draw is a function of the seed and the plant step (``time /
@@ -36,6 +37,7 @@ class SensorFaults(LeafSystem):
         - in_contact
         - contact_point
         - contact_force
+        - reading_valid
     """
 
     def __init__(
@@ -90,6 +92,12 @@ class SensorFaults(LeafSystem):
             lambda c, out: out.SetFromVector(self._reading.Eval(c).force),
             prerequisites_of_calc=reading,
         )
+        self.DeclareVectorOutputPort(
+            "reading_valid",
+            1,
+            lambda c, out: out.SetAtIndex(0, float(self._reading.Eval(c).valid)),
+            prerequisites_of_calc=reading,
+        )
 
     def _calc_reading(self, context, value):
         c = self._config
@@ -122,7 +130,10 @@ class SensorFaults(LeafSystem):
         point = faults.corrupt_point(
             point, seed=self._seed, step=step, noise_std=c.point_noise_std
         )
-        value.set_value(faults.Reading(force=force, point=point))
+        valid = not faults.dropout_active(
+            self._seed, t, c.dropout_fraction, c.dropout_duration
+        )
+        value.set_value(faults.Reading(force=force, point=point, valid=valid))
 
 
 class TipPush(LeafSystem):

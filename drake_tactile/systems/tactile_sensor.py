@@ -304,6 +304,92 @@ class ContactConfirmation(LeafSystem):
         output.SetAtIndex(0, float(confirmed))
 
 
+class ReadingHold(LeafSystem):
+    """The robot's side of a sensor that sometimes misses a reading: while
+    ``reading_valid`` is 0 it reports the last reading that came, for at
+    most ``hold_time`` [s] of missing readings in a row (counted at every
+    plant step); after that, and before any reading came, it passes the
+    missing reading on (zero force, no contact). A controller that took a
+    missing reading for "no contact" pushed in for the 20 ms of a dropout
+    and overshot the force limit when the reading came back
+    (docs/reliability.md).
+
+    .. pydrake_system::
+
+        name: ReadingHold
+        input_ports:
+        - contact_point
+        - contact_force
+        - reading_valid
+        output_ports:
+        - in_contact
+        - contact_point
+        - contact_force
+    """
+
+    def __init__(self, *, force_threshold: float, hold_time: float, period: float):
+        super().__init__()
+        self._threshold = float(force_threshold)
+        self._max_missing = round(float(hold_time) / float(period))
+        self._point = self.DeclareVectorInputPort("contact_point", 3)
+        self._force = self.DeclareVectorInputPort("contact_force", 3)
+        self._valid = self.DeclareVectorInputPort("reading_valid", 1)
+        # The last reading that came (point, force) and how many readings
+        # in a row have been missing since (inf: none came yet).
+        initial = np.zeros(7)
+        initial[6] = np.inf
+        self._last = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        held = {
+            self.discrete_state_ticket(self._last),
+            self.input_port_ticket(self._point.get_index()),
+            self.input_port_ticket(self._force.get_index()),
+            self.input_port_ticket(self._valid.get_index()),
+        }
+        self.DeclareVectorOutputPort(
+            "in_contact",
+            1,
+            lambda c, out: out.SetAtIndex(
+                0, float(np.linalg.norm(self._held(c)[3:6]) > self._threshold)
+            ),
+            prerequisites_of_calc=held,
+        )
+        self.DeclareVectorOutputPort(
+            "contact_point",
+            3,
+            lambda c, out: out.SetFromVector(self._held(c)[0:3]),
+            prerequisites_of_calc=held,
+        )
+        self.DeclareVectorOutputPort(
+            "contact_force",
+            3,
+            lambda c, out: out.SetFromVector(self._held(c)[3:6]),
+            prerequisites_of_calc=held,
+        )
+
+    def _came(self, context) -> bool:
+        return self._valid.Eval(context)[0] > 0.5
+
+    def _held(self, context) -> np.ndarray:
+        """(point, force) reported now."""
+        if not self._came(context):
+            last = context.get_discrete_state(self._last).get_value()
+            # This step's reading is missing too: last[6] + 1 in a row.
+            if last[6] + 1.0 <= self._max_missing:
+                return last[0:6]
+        return np.concatenate([self._point.Eval(context), self._force.Eval(context)])
+
+    def _update(self, context, discrete_state):
+        last = np.array(context.get_discrete_state(self._last).get_value())
+        if self._came(context):
+            last[0:3] = self._point.Eval(context)
+            last[3:6] = self._force.Eval(context)
+            last[6] = 0.0
+        else:
+            last[6] += 1.0
+        discrete_state.get_mutable_vector(self._last).SetFromVector(last)
+
+
 def add_tactile_sensor(
     builder, plant, *, tip_body, tip_radius: float, config: SensorConfig, name: str
 ) -> TactileSensor:
