@@ -65,6 +65,18 @@ EXPORTED_OUTPUTS = {
 }
 
 
+def _holds_missing_readings(scenario) -> bool:
+    """Whether the robot side knows about missing readings: with dropouts
+    on and ``sensor.hold_missing_time`` > 0, ReadingHold keeps the last
+    reading for the GP and the controllers, and the joint controller stops
+    pushing while a reading is missing."""
+    return (
+        scenario.faults.sensor_faults_on()
+        and scenario.faults.dropout_fraction > 0
+        and scenario.sensor.hold_missing_time > 0
+    )
+
+
 def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     """Builds the exploration diagram for a scenario; returns the Diagram.
 
@@ -123,6 +135,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
             spec=spec,
             config=scenario.controller,
             time_step=scenario.time_step,
+            pause_on_missing_reading=_holds_missing_readings(scenario),
         ),
     )
     monitor = builder.AddNamedSystem(
@@ -152,7 +165,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
         )
         for name in ("contact_point", "contact_force", "tip_position"):
             connect(sensor.GetOutputPort(name), reading.GetInputPort(name))
-        if faults.dropout_fraction > 0 and scenario.sensor.hold_missing_time > 0:
+        if _holds_missing_readings(scenario):
             hold = builder.AddNamedSystem(
                 "reading_hold",
                 ReadingHold(
@@ -163,6 +176,10 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
             )
             for name in ("contact_point", "contact_force", "reading_valid"):
                 connect(reading.GetOutputPort(name), hold.GetInputPort(name))
+            connect(
+                reading.GetOutputPort("reading_valid"),
+                joint.GetInputPort("reading_valid"),
+            )
             reading = hold
     if faults.push_on():
         push = builder.AddNamedSystem(

@@ -219,9 +219,7 @@ def test_a_nudge_into_the_tip_keeps_the_force_bounded(tmp_path):
 def test_a_faulty_run_still_explores(tmp_path):
     """Force and point noise, spurious contacts and a push in one box run:
     the true force stays bounded, contact comes back after the push, the GP
-    stays well conditioned and U falls. (Dropouts are left to the fault
-    sweep: with them too, this run's largest force was 4.67 N, 1.56x the
-    limit; docs/reliability.md.)"""
+    stays well conditioned and U falls (dropouts on top: the next test)."""
     scenario = override_scenario(
         load_scenario("box_greedy"),
         [
@@ -241,6 +239,34 @@ def test_a_faulty_run_still_explores(tmp_path):
     assert s["faults"]["push_regain_contact_s"] < 2.0
     assert s["faults"]["gp_condition_number"] < 1e6
     assert 0.0 < s["faults"]["max_effort_ratio"] <= 1.0
+    u = [x["uncertainty"] for x in record["samples"] if x["uncertainty"] is not None]
+    assert np.all(np.isfinite(u)) and u[-1] < u[0]
+
+
+@pytest.mark.slow
+def test_dropouts_on_top_of_the_other_faults_keep_the_force_bounded(tmp_path):
+    """The run above with dropouts (5 % of 20 ms windows) too: the robot
+    holds the last reading and stops pushing while one is missing, so the
+    true force stays within 1.5x the limit. (A missing reading read as
+    zero gave 4.67 N here; held, with the push going on, 4.91 N;
+    docs/reliability.md.)"""
+    scenario = override_scenario(
+        load_scenario("box_greedy"),
+        [
+            "stop.max_travel=0.8",
+            "faults.force_noise_std=0.3",
+            "faults.point_noise_std=0.002",
+            "faults.spurious_fraction=0.05",
+            "faults.push_force=[0.0, 0.0, 30.0]",
+            "faults.push_start=6.0",
+            "faults.dropout_fraction=0.05",
+        ],
+    )
+    record = run(scenario, tmp_path, progress=False)
+    s = record["summary"]
+    assert s["max_contact_force_n"] <= 1.5 * s["force_limit_n"]
+    assert s["faults"]["push_regain_contact_s"] is not None
+    assert s["faults"]["gp_condition_number"] < 1e6
     u = [x["uncertainty"] for x in record["samples"] if x["uncertainty"] is not None]
     assert np.all(np.isfinite(u)) and u[-1] < u[0]
 

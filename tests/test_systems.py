@@ -1616,3 +1616,56 @@ def test_height_wall_only_leaves_the_ik_height_task_out():
     assert np.abs(limited[5] - free[5]).max() > 1e-4  # the task acts
     np.testing.assert_array_equal(walled[5], free[5])
     np.testing.assert_array_equal(walled[6], free[6])
+
+
+@pytest.mark.parametrize("valid", [1.0, 0.0])
+def test_joint_controller_stops_pushing_while_a_reading_is_missing(valid):
+    """The cylinder robot's z joint pushed down (qdot* = -5 cm/s) with the
+    projector removing its stiffness, the sensor reading 2 N (under the 3 N
+    limit): with the reading there the push moves the joint; while
+    ``reading_valid`` is 0 the reference is the current state, so the joint
+    stays where it was. Then 5 N (over the limit) for 50 ms: the
+    limit-force integral grows only while readings come."""
+    builder = DiagramBuilder()
+    plant, spec, _ = cylinder_plant()
+    z0 = float(spec.q_nominal[2])
+    config = ControllerConfig(compliance=1.0)
+    plant = builder.AddSystem(plant)
+    controller = builder.AddSystem(
+        JointPdLimitForceController(
+            plant=plant,
+            spec=spec,
+            config=config,
+            time_step=1e-3,
+            pause_on_missing_reading=True,
+        )
+    )
+    builder.Connect(
+        plant.get_state_output_port(), controller.GetInputPort("robot_state")
+    )
+    builder.Connect(
+        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
+    )
+    for name in ("desired_state", "surface_normal", "contact_force", "reading_valid"):
+        builder.ExportInput(controller.GetInputPort(name), name)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    push = np.r_[spec.q_nominal, 0.0, 0.0, -0.05, 0.0, 0.0, 0.0]
+    diagram.GetInputPort("desired_state").FixValue(context, push)
+    diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
+    diagram.GetInputPort("contact_force").FixValue(context, [0.0, 0.0, 2.0])
+    diagram.GetInputPort("reading_valid").FixValue(context, [valid])
+    simulator.AdvanceTo(0.5)
+    z = plant.GetPositions(plant.GetMyContextFromRoot(context))[2]
+    diagram.GetInputPort("contact_force").FixValue(context, [0.0, 0.0, 5.0])
+    simulator.AdvanceTo(0.55)
+    e = controller.GetOutputPort("limit_force_state").Eval(
+        controller.GetMyContextFromRoot(context)
+    )[0]
+    if valid:
+        assert z < z0 - 0.01
+        assert e != 0.0
+    else:
+        assert z == pytest.approx(z0, abs=1e-6)
+        assert e == 0.0

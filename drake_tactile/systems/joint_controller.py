@@ -47,6 +47,13 @@ class JointPdLimitForceController(LeafSystem):
       compensate it (the cylinder robot); the PR2's counterbalance is a
       separate system.
 
+    With ``pause_on_missing_reading`` the controller has a ``reading_valid``
+    input (0 while the sensor delivers nothing, a dropout): during such a
+    step the PD's reference is the current state (q* = q, qdot* = 0: no push
+    and no step, only damping), and the limit-force state is held, so a
+    controller that cannot feel the contact stops pressing into it
+    (docs/reliability.md).
+
     The torque is a stateless output port of the current state, so it runs
     once per plant step with no extra delay (see drake_notes).
 
@@ -58,13 +65,20 @@ class JointPdLimitForceController(LeafSystem):
         - desired_state
         - surface_normal
         - contact_force
+        - reading_valid (only with pause_on_missing_reading)
         output_ports:
         - actuation
         - limit_force_state
     """
 
     def __init__(
-        self, *, plant, spec: RobotSpec, config: ControllerConfig, time_step: float
+        self,
+        *,
+        plant,
+        spec: RobotSpec,
+        config: ControllerConfig,
+        time_step: float,
+        pause_on_missing_reading: bool = False,
     ):
         super().__init__()
         self._plant = plant
@@ -104,6 +118,11 @@ class JointPdLimitForceController(LeafSystem):
         self._desired_state = self.DeclareVectorInputPort("desired_state", n)
         self._surface_normal = self.DeclareVectorInputPort("surface_normal", 3)
         self._contact_force = self.DeclareVectorInputPort("contact_force", 3)
+        self._reading_valid = (
+            self.DeclareVectorInputPort("reading_valid", 1)
+            if pause_on_missing_reading
+            else None
+        )
         # Low-pass weight of the force the law reads (1 = the raw reading).
         tau_f = float(config.limit_force_filter_time)
         self._filter = self._dt / (tau_f + self._dt) if tau_f > 0.0 else 1.0
@@ -123,11 +142,20 @@ class JointPdLimitForceController(LeafSystem):
                 self._surface_normal.ticket(),
                 self._contact_force.ticket(),
                 self.discrete_state_ticket(self._force_state),
-            },
+            }
+            | ({self._reading_valid.ticket()} if self._reading_valid else set()),
         )
         self.DeclareStateOutputPort("limit_force_state", self._force_state)
 
+    def _missing(self, context) -> bool:
+        """Whether this step's reading never came (pause_on_missing_reading)."""
+        return self._reading_valid is not None and (
+            self._reading_valid.Eval(context)[0] < 0.5
+        )
+
     def _update_force(self, context, discrete_state):
+        if self._missing(context):
+            return EventStatus.DidNothing()
         s = context.get_discrete_state(self._force_state).get_value()
         f = self._read_force(context, s)
         magnitude = float(np.sqrt(f @ f))  # np.linalg.norm, cheaper at 1 kHz
@@ -149,6 +177,8 @@ class JointPdLimitForceController(LeafSystem):
         state = self._robot_state.Eval(context)
         desired = self._desired_state.Eval(context)
         q, v = state[: self._nq], state[self._nq :]
+        if self._missing(context):
+            desired = np.concatenate([q, np.zeros(self._nv)])
         plant, ctx = self._plant, self._plant_context
         if self._wall:
             x, J = tip_kinematics(plant, ctx, self._tip_frame, q)
