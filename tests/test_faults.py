@@ -215,6 +215,18 @@ def test_a_nudge_into_the_tip_keeps_the_force_bounded(tmp_path):
     assert len(touching) >= 4 and all(touching)
 
 
+# A 0.8 m box run with noise on the force and the point, spurious contacts
+# and a push.
+EVERY_FAULT_BUT_DROPOUTS = [
+    "stop.max_travel=0.8",
+    "faults.force_noise_std=0.3",
+    "faults.point_noise_std=0.002",
+    "faults.spurious_fraction=0.05",
+    "faults.push_force=[0.0, 0.0, 30.0]",
+    "faults.push_start=6.0",
+]
+
+
 @pytest.mark.slow
 def test_a_faulty_run_still_explores(tmp_path):
     """Force and point noise, spurious contacts and a push in one box run:
@@ -222,14 +234,7 @@ def test_a_faulty_run_still_explores(tmp_path):
     stays well conditioned and U falls (dropouts on top: the next test)."""
     scenario = override_scenario(
         load_scenario("box_greedy"),
-        [
-            "stop.max_travel=0.8",
-            "faults.force_noise_std=0.3",
-            "faults.point_noise_std=0.002",
-            "faults.spurious_fraction=0.05",
-            "faults.push_force=[0.0, 0.0, 30.0]",
-            "faults.push_start=6.0",
-        ],
+        EVERY_FAULT_BUT_DROPOUTS,
     )
     record = run(scenario, tmp_path, progress=False)
     s = record["summary"]
@@ -252,15 +257,7 @@ def test_dropouts_on_top_of_the_other_faults_keep_the_force_bounded(tmp_path):
     docs/reliability.md.)"""
     scenario = override_scenario(
         load_scenario("box_greedy"),
-        [
-            "stop.max_travel=0.8",
-            "faults.force_noise_std=0.3",
-            "faults.point_noise_std=0.002",
-            "faults.spurious_fraction=0.05",
-            "faults.push_force=[0.0, 0.0, 30.0]",
-            "faults.push_start=6.0",
-            "faults.dropout_fraction=0.05",
-        ],
+        [*EVERY_FAULT_BUT_DROPOUTS, "faults.dropout_fraction=0.05"],
     )
     record = run(scenario, tmp_path, progress=False)
     s = record["summary"]

@@ -1442,29 +1442,30 @@ def test_task_space_cuts_a_remote_reference_to_max_step():
     assert abs(step @ n) < 1e-12
 
 
-@pytest.mark.parametrize("wall", [0.0, 2000.0])
-def test_height_wall_holds_the_tip_where_the_compliance_gives_way(wall):
-    """The tip pushed down (qdot* = -5 cm/s in z) against a floor normal
-    with gamma = 1: the projector removes every bit of vertical stiffness,
-    so the height limit of the IK could not act. The 1 kHz wall holds the
-    tip at z_min - F/k with F = kd * 5 cm/s (closed form, at rest);
-    without it the tip sinks freely."""
+def push_the_z_joint_down(plant, spec, config, **kwargs):
+    """The cylinder robot alone with its joint controller, the z joint (the
+    tip height) pushed down: qdot* = -5 cm/s, a floor normal, no contact
+    force (and ``reading_valid`` 1 when the controller has it). Returns the
+    simulator, the plant and the controller; the diagram exports the
+    controller's inputs by name."""
     builder = DiagramBuilder()
-    plant, spec, _ = cylinder_plant()
-    z0 = float(spec.q_nominal[2])
-    spec = dataclasses.replace(spec, min_tip_height=z0 - 0.01)
-    config = ControllerConfig(
-        compliance=1.0, height_wall_stiffness=wall, height_wall_damping=50.0
-    )
     plant = builder.AddSystem(plant)
-    controller = builder.AddSystem(joint_controller(plant, spec, config))
+    controller = builder.AddSystem(
+        JointPdLimitForceController(
+            plant=plant, spec=spec, config=config, time_step=1e-3, **kwargs
+        )
+    )
     builder.Connect(
         plant.get_state_output_port(), controller.GetInputPort("robot_state")
     )
     builder.Connect(
         controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
     )
-    for name in ("desired_state", "surface_normal", "contact_force"):
+    inputs = [
+        controller.get_input_port(i).get_name()
+        for i in range(controller.num_input_ports())
+    ]
+    for name in inputs[1:]:
         builder.ExportInput(controller.GetInputPort(name), name)
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -1473,6 +1474,26 @@ def test_height_wall_holds_the_tip_where_the_compliance_gives_way(wall):
     diagram.GetInputPort("desired_state").FixValue(context, push)
     diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
     diagram.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    if "reading_valid" in inputs:
+        diagram.GetInputPort("reading_valid").FixValue(context, [1.0])
+    return simulator, plant, controller
+
+
+@pytest.mark.parametrize("wall", [0.0, 2000.0])
+def test_height_wall_holds_the_tip_where_the_compliance_gives_way(wall):
+    """The tip pushed down (qdot* = -5 cm/s in z) against a floor normal
+    with gamma = 1: the projector removes every bit of vertical stiffness,
+    so the height limit of the IK could not act. The 1 kHz wall holds the
+    tip at z_min - F/k with F = kd * 5 cm/s (closed form, at rest);
+    without it the tip sinks freely."""
+    plant, spec, _ = cylinder_plant()
+    z0 = float(spec.q_nominal[2])
+    spec = dataclasses.replace(spec, min_tip_height=z0 - 0.01)
+    config = ControllerConfig(
+        compliance=1.0, height_wall_stiffness=wall, height_wall_damping=50.0
+    )
+    simulator, plant, controller = push_the_z_joint_down(plant, spec, config)
+    context = simulator.get_mutable_context()
     simulator.AdvanceTo(2.0)
     q = plant.GetPositions(plant.GetMyContextFromRoot(context))
     z = q[2]  # the cylinder robot's z joint is the tip height
@@ -1492,7 +1513,6 @@ def test_joint_limit_wall_stops_a_joint_before_its_limit(wall):
     1 cm band inside the limit, holds it at (lower + band) - F/k with
     F = kd * 5 cm/s (closed form, at rest); without it the joint runs
     through the limit (the plant has none on this joint)."""
-    builder = DiagramBuilder()
     plant, spec, _ = cylinder_plant()
     z0 = float(spec.q_nominal[2])
     lower = np.array(spec.lower, dtype=float)
@@ -1504,23 +1524,8 @@ def test_joint_limit_wall_stops_a_joint_before_its_limit(wall):
         joint_limit_wall_stiffness=wall,
         joint_limit_wall_damping=50.0,
     )
-    plant = builder.AddSystem(plant)
-    controller = builder.AddSystem(joint_controller(plant, spec, config))
-    builder.Connect(
-        plant.get_state_output_port(), controller.GetInputPort("robot_state")
-    )
-    builder.Connect(
-        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
-    )
-    for name in ("desired_state", "surface_normal", "contact_force"):
-        builder.ExportInput(controller.GetInputPort(name), name)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
+    simulator, plant, controller = push_the_z_joint_down(plant, spec, config)
     context = simulator.get_mutable_context()
-    push = np.r_[spec.q_nominal, 0.0, 0.0, -0.05, 0.0, 0.0, 0.0]
-    diagram.GetInputPort("desired_state").FixValue(context, push)
-    diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
-    diagram.GetInputPort("contact_force").FixValue(context, np.zeros(3))
     simulator.AdvanceTo(2.0)
     z = plant.GetPositions(plant.GetMyContextFromRoot(context))[2]
     if wall > 0.0:
@@ -1626,34 +1631,14 @@ def test_joint_controller_stops_pushing_while_a_reading_is_missing(valid):
     ``reading_valid`` is 0 the reference is the current state, so the joint
     stays where it was. Then 5 N (over the limit) for 50 ms: the
     limit-force integral grows only while readings come."""
-    builder = DiagramBuilder()
     plant, spec, _ = cylinder_plant()
     z0 = float(spec.q_nominal[2])
     config = ControllerConfig(compliance=1.0)
-    plant = builder.AddSystem(plant)
-    controller = builder.AddSystem(
-        JointPdLimitForceController(
-            plant=plant,
-            spec=spec,
-            config=config,
-            time_step=1e-3,
-            pause_on_missing_reading=True,
-        )
+    simulator, plant, controller = push_the_z_joint_down(
+        plant, spec, config, pause_on_missing_reading=True
     )
-    builder.Connect(
-        plant.get_state_output_port(), controller.GetInputPort("robot_state")
-    )
-    builder.Connect(
-        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
-    )
-    for name in ("desired_state", "surface_normal", "contact_force", "reading_valid"):
-        builder.ExportInput(controller.GetInputPort(name), name)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    push = np.r_[spec.q_nominal, 0.0, 0.0, -0.05, 0.0, 0.0, 0.0]
-    diagram.GetInputPort("desired_state").FixValue(context, push)
-    diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
+    diagram = simulator.get_system()
     diagram.GetInputPort("contact_force").FixValue(context, [0.0, 0.0, 2.0])
     diagram.GetInputPort("reading_valid").FixValue(context, [valid])
     simulator.AdvanceTo(0.5)
