@@ -1624,15 +1624,19 @@ def test_height_wall_only_leaves_the_ik_height_task_out():
 
 
 @pytest.mark.parametrize("valid", [1.0, 0.0])
-def test_joint_controller_stops_pushing_while_a_reading_is_missing(valid):
-    """The cylinder robot's z joint pushed down (qdot* = -5 cm/s) with the
-    projector removing its stiffness, the sensor reading 2 N (under the 3 N
-    limit): with the reading there the push moves the joint; while
-    ``reading_valid`` is 0 the reference is the current state, so the joint
-    stays where it was. Then 5 N (over the limit) for 50 ms: the
-    limit-force integral grows only while readings come."""
+def test_joint_controller_presses_with_the_last_force_while_a_reading_is_missing(
+    valid,
+):
+    """The cylinder robot's z joint in free space, pushed down (qdot* =
+    -5 cm/s) with the projector removing its stiffness, the sensor reading
+    2 N upward (under the 3 N limit, so the limit-force law adds nothing).
+    With the reading there the joint settles at the push speed, 5 cm/s;
+    with it missing (``reading_valid`` 0) the reference is the current state
+    and the controller presses down with the 2 N it reads, so the joint
+    settles where the damping balances that: 2 N / kd (closed forms). Then
+    5 N (over the limit) for 50 ms: the limit-force integral grows only
+    while readings come."""
     plant, spec, _ = cylinder_plant()
-    z0 = float(spec.q_nominal[2])
     config = ControllerConfig(compliance=1.0)
     simulator, plant, controller = push_the_z_joint_down(
         plant, spec, config, pause_on_missing_reading=True
@@ -1641,16 +1645,19 @@ def test_joint_controller_stops_pushing_while_a_reading_is_missing(valid):
     diagram = simulator.get_system()
     diagram.GetInputPort("contact_force").FixValue(context, [0.0, 0.0, 2.0])
     diagram.GetInputPort("reading_valid").FixValue(context, [valid])
-    simulator.AdvanceTo(0.5)
-    z = plant.GetPositions(plant.GetMyContextFromRoot(context))[2]
+    simulator.AdvanceTo(1.0)
+    zdot = plant.GetVelocities(plant.GetMyContextFromRoot(context))[2]
     diagram.GetInputPort("contact_force").FixValue(context, [0.0, 0.0, 5.0])
-    simulator.AdvanceTo(0.55)
+    e0 = controller.GetOutputPort("limit_force_state").Eval(
+        controller.GetMyContextFromRoot(context)
+    )[0]
+    simulator.AdvanceTo(1.05)
     e = controller.GetOutputPort("limit_force_state").Eval(
         controller.GetMyContextFromRoot(context)
     )[0]
     if valid:
-        assert z < z0 - 0.01
-        assert e != 0.0
+        assert zdot == pytest.approx(-0.05, rel=0.02)
+        assert e != e0
     else:
-        assert z == pytest.approx(z0, abs=1e-6)
-        assert e == 0.0
+        assert zdot == pytest.approx(-2.0 / config.kd_translation, rel=0.02)
+        assert e == e0

@@ -50,8 +50,10 @@ class JointPdLimitForceController(LeafSystem):
     With ``pause_on_missing_reading`` the controller has a ``reading_valid``
     input (0 while the sensor delivers nothing, a dropout): during such a
     step the PD's reference is the current state (q* = q, qdot* = 0: no push
-    and no step, only damping), and the limit-force state is held, so a
-    controller that cannot feel the contact stops pressing into it
+    and no step, only damping), u_f is J^T (-F) with F the contact force
+    read (the last one that came, held by ReadingHold), and the
+    limit-force state is held: a controller that cannot feel the contact
+    presses with the force it last felt instead of pushing on blind
     (docs/reliability.md).
 
     The torque is a stateless output port of the current state, so it runs
@@ -177,7 +179,8 @@ class JointPdLimitForceController(LeafSystem):
         state = self._robot_state.Eval(context)
         desired = self._desired_state.Eval(context)
         q, v = state[: self._nq], state[self._nq :]
-        if self._missing(context):
+        missing = self._missing(context)
+        if missing:
             desired = np.concatenate([q, np.zeros(self._nv)])
         plant, ctx = self._plant, self._plant_context
         if self._wall:
@@ -197,7 +200,12 @@ class JointPdLimitForceController(LeafSystem):
         # step, so the proportional term acts without a step's delay.
         f = self._read_force(context, s)
         force = float(np.sqrt(f @ f))
-        u_f = limit_force_torque(s[0], J, s[1:4], self._limit, force)
+        if missing:
+            # Press back with the last force that came (the held reading):
+            # quasi-statically the contact force stays what it was.
+            u_f = -(J.T @ f)
+        else:
+            u_f = limit_force_torque(s[0], J, s[1:4], self._limit, force)
         kd = self._kd
         if self._spec.cartesian_damping is not None:
             kd = self._kd_matrix + self._spec.cartesian_damping * (J.T @ J)
