@@ -102,8 +102,10 @@ class SensorConfig:
     contact_confirm_time: float = 0.0
     # When a reading is missing (faults.dropout_*: the driver got no new
     # packet), the GP and the controllers keep the last one that came for
-    # at most this long [s], then read no contact (docs/reliability.md);
-    # 0 = they read the missing reading as zero force.
+    # at most this long [s], then read no contact, and the joint controller
+    # presses with the last force felt instead of pushing on
+    # (docs/reliability.md); 0 = a missing reading reads as zero force and
+    # the push goes on.
     hold_missing_time: float = 0.05
 
 
