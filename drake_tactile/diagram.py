@@ -68,8 +68,9 @@ EXPORTED_OUTPUTS = {
 def _holds_missing_readings(scenario) -> bool:
     """Whether the robot side knows about missing readings: with dropouts
     on and ``sensor.hold_missing_time`` > 0, ReadingHold keeps the last
-    reading for the GP and the controllers, and the joint controller stops
-    pushing while a reading is missing."""
+    reading for the GP and the controllers, and while a reading is missing
+    the joint controller presses with the last force felt instead of
+    pushing on (JointPdLimitForceController's pause_on_missing_reading)."""
     return (
         scenario.faults.sensor_faults_on()
         and scenario.faults.dropout_fraction > 0
