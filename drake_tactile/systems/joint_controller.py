@@ -223,7 +223,6 @@ class JointPdLimitForceController(LeafSystem):
             u_f = u_f + height_wall_torque(f_wall, J)
         if self._joint_wall:
             c, i = self._config, self._controlled
-            u_f = u_f.copy()
             u_f[i] += joint_limit_wall_torque(
                 q[i],
                 v[i],

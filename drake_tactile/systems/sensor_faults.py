@@ -118,20 +118,26 @@ class SensorFaults(LeafSystem):
             )
             if spurious is not None:
                 force, point = spurious.force, spurious.point
-        force = faults.corrupt_force(
-            force,
-            seed=self._seed,
-            step=step,
-            t=t,
-            noise_std=c.force_noise_std,
-            dropout_fraction=c.dropout_fraction,
-            dropout_duration=c.dropout_duration,
+        # One draw decides the dropout: the force reads zero and the reading
+        # is flagged missing.
+        valid = not faults.dropout_active(
+            self._seed, t, c.dropout_fraction, c.dropout_duration
+        )
+        force = (
+            faults.corrupt_force(
+                force,
+                seed=self._seed,
+                step=step,
+                t=t,
+                noise_std=c.force_noise_std,
+                dropout_fraction=0.0,  # decided above
+                dropout_duration=c.dropout_duration,
+            )
+            if valid
+            else np.zeros(3)
         )
         point = faults.corrupt_point(
             point, seed=self._seed, step=step, noise_std=c.point_noise_std
-        )
-        valid = not faults.dropout_active(
-            self._seed, t, c.dropout_fraction, c.dropout_duration
         )
         value.set_value(faults.Reading(force=force, point=point, valid=valid))
 

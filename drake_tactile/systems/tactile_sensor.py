@@ -340,30 +340,40 @@ class ReadingHold(LeafSystem):
         initial[6] = np.inf
         self._last = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        held = {
-            self.discrete_state_ticket(self._last),
-            self.input_port_ticket(self._point.get_index()),
-            self.input_port_ticket(self._force.get_index()),
-            self.input_port_ticket(self._valid.get_index()),
-        }
+        # (point, force) reported now, computed once per step.
+        self._reported = self.DeclareCacheEntry(
+            description="reported_reading",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(6)),
+                calc=lambda c, value: value.set_value(self._held(c)),
+            ),
+            prerequisites_of_calc={
+                self.discrete_state_ticket(self._last),
+                self.input_port_ticket(self._point.get_index()),
+                self.input_port_ticket(self._force.get_index()),
+                self.input_port_ticket(self._valid.get_index()),
+            },
+        )
+        held = {self._reported.ticket()}
         self.DeclareVectorOutputPort(
             "in_contact",
             1,
             lambda c, out: out.SetAtIndex(
-                0, float(np.linalg.norm(self._held(c)[3:6]) > self._threshold)
+                0,
+                float(np.linalg.norm(self._reported.Eval(c)[3:6]) > self._threshold),
             ),
             prerequisites_of_calc=held,
         )
         self.DeclareVectorOutputPort(
             "contact_point",
             3,
-            lambda c, out: out.SetFromVector(self._held(c)[0:3]),
+            lambda c, out: out.SetFromVector(self._reported.Eval(c)[0:3]),
             prerequisites_of_calc=held,
         )
         self.DeclareVectorOutputPort(
             "contact_force",
             3,
-            lambda c, out: out.SetFromVector(self._held(c)[3:6]),
+            lambda c, out: out.SetFromVector(self._reported.Eval(c)[3:6]),
             prerequisites_of_calc=held,
         )
 
