@@ -65,17 +65,43 @@ class Acquisition(abc.ABC):
 
 
 class VarianceAcquisition(Acquisition):
-    """a(x) = V_F(x), the GP variance, eq. (9); its gradient is eq. (6)."""
+    """a(x) = V_F(x), the GP variance, eq. (9); its gradient is eq. (6).
+
+    Args:
+        single_precision: evaluate both with the GP's float32 factor
+            (``GPImplicitSurface.variance(..., single_precision=True)``):
+            about half the cost past a few thousand points, relative error
+            ~1e-4. The default is the float64 model's exact solve.
+    """
+
+    def __init__(self, *, single_precision: bool = False):
+        self.single_precision = bool(single_precision)
+
+    def _precision(self) -> dict:
+        # A duck-typed model without the option keeps working in float64.
+        return {"single_precision": True} if self.single_precision else {}
 
     def value(self, gp, X) -> np.ndarray:
-        return np.asarray(gp.variance(as_points(X)), dtype=float).reshape(-1)
+        v = gp.variance(as_points(X), **self._precision())
+        return np.asarray(v, dtype=float).reshape(-1)
 
     def gradient(self, gp, X) -> np.ndarray:
-        return np.asarray(gp.variance_gradient(as_points(X)), dtype=float).reshape(
-            -1, 3
+        g = gp.variance_gradient(as_points(X), **self._precision())
+        return np.asarray(g, dtype=float).reshape(-1, 3)
+
+    def value_and_gradient(self, gp, X) -> tuple[np.ndarray, np.ndarray]:
+        both = getattr(gp, "variance_and_gradient", None)
+        if both is None:
+            return super().value_and_gradient(gp, X)
+        v, g = both(as_points(X), **self._precision())  # one shared solve
+        return (
+            np.asarray(v, dtype=float).reshape(-1),
+            np.asarray(g, dtype=float).reshape(-1, 3),
         )
 
     def __repr__(self) -> str:
+        if self.single_precision:
+            return "VarianceAcquisition(single_precision=True)"
         return "VarianceAcquisition()"
 
 
@@ -248,6 +274,8 @@ def make_acquisition(kind: str, **params) -> Acquisition:
         kind: ``"variance"`` (eq. 9) or ``"normal_finding"`` (eq. 30; also
             spelled ``"normal-finding"``).
         **params: ``desired_normal`` (required for normal finding);
+            ``single_precision`` (variance only, see
+            :class:`VarianceAcquisition`);
             ``z_limit`` and ``c`` (default 100) wrap the result in a
             :class:`RangeRestriction`, eqs. (31)-(32); a ``z_limit`` of None
             means no restriction.
@@ -266,7 +294,8 @@ def make_acquisition(kind: str, **params) -> Acquisition:
     z_limit = params.pop("z_limit", None)
     c = params.pop("c", 100.0)
     if key == "variance":
-        base: Acquisition = VarianceAcquisition()
+        single = bool(params.pop("single_precision", False))
+        base: Acquisition = VarianceAcquisition(single_precision=single)
     else:
         if "desired_normal" not in params:
             raise ValueError("normal_finding acquisition needs desired_normal")

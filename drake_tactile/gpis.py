@@ -29,6 +29,13 @@ Numerics
   ``[-2q, 1, |q|^2] . [p, |p|^2 + l^2, 1]`` (coordinates are taken relative to
   the first observation to limit cancellation). The variance solves with an
   unpacked square copy of ``L`` that is built lazily once per model version.
+* ``single_precision=True`` on the variance queries solves with a float32
+  copy of the factor: a packed one appended row by row beside the float64
+  buffer (one point: ``stpsv``, no square copy at all) and, for many points,
+  a float32 square built lazily once per version. Half the memory traffic of
+  the float64 solves, which are bound by it; relative error ~1e-6 (the
+  factor's condition number is the square root of ``G``'s). The model, its
+  factor and every float64 query are unchanged by it.
 
 Every query method accepts ``Q`` of shape ``(m, 3)`` or a single point of
 shape ``(3,)``; a single point is treated as ``m = 1`` (the result keeps the
@@ -41,7 +48,7 @@ import math
 
 import numpy as np
 from scipy.linalg import solve_triangular
-from scipy.linalg.blas import dtpsv
+from scipy.linalg.blas import dtpsv, stpsv
 
 __all__ = ["GPImplicitSurface"]
 
@@ -86,12 +93,23 @@ class _SharedBuffers:
     rows ``>= n`` in place. ``capacity`` is the row capacity.
     """
 
-    __slots__ = ("capacity", "n", "packed", "points", "values", "aug", "z", "origin")
+    __slots__ = (
+        "capacity",
+        "n",
+        "packed",
+        "packed32",
+        "points",
+        "values",
+        "aug",
+        "z",
+        "origin",
+    )
 
     def __init__(self, capacity: int, origin: np.ndarray):
         self.capacity = capacity
         self.n = 0
         self.packed = np.empty(_packed_offset(capacity))  # L, row-major lower
+        self.packed32 = np.empty(_packed_offset(capacity), dtype=np.float32)
         self.points = np.empty((capacity, 3))  # raw observation positions
         self.values = np.empty(capacity)  # observed c_i
         self.aug = np.empty((capacity, 5))  # [p - o, |p - o|^2 + l^2, 1]
@@ -102,6 +120,7 @@ class _SharedBuffers:
         """New buffers holding copies of rows [0, n) with the given capacity."""
         new = _SharedBuffers(capacity, self.origin)
         new.packed[: _packed_offset(n)] = self.packed[: _packed_offset(n)]
+        new.packed32[: _packed_offset(n)] = self.packed32[: _packed_offset(n)]
         new.points[:n] = self.points[:n]
         new.values[:n] = self.values[:n]
         new.aug[:n] = self.aug[:n]
@@ -139,6 +158,7 @@ class GPImplicitSurface:
         self._n = 0
         self._b = _readonly(np.zeros(0))  # G^-1 (Y - m), (n,)
         self._square: np.ndarray | None = None  # unpacked L (n, n), lazily
+        self._square32: np.ndarray | None = None  # the same in float32, lazily
 
     # ------------------------------------------------------------------ props
     @property
@@ -243,6 +263,7 @@ class GPImplicitSurface:
         buf.n = n_new
         self._n = n_new
         self._square = None
+        self._square32 = None
         self._b = _readonly(dtpsv(n_new, buf.packed, buf.z[:n_new], lower=0, trans=0))
 
     def _writable_buffers(self, k: int, first_point: np.ndarray) -> _SharedBuffers:
@@ -268,6 +289,7 @@ class GPImplicitSurface:
         if i == 0:
             d = math.sqrt(1.0 / self._l + self._s2)
             buf.packed[0] = d
+            buf.packed32[0] = d
             buf.z[0] = resid / d
             return
         diff = buf.points[:i] - buf.points[i]
@@ -277,6 +299,7 @@ class GPImplicitSurface:
         d = math.sqrt(max(1.0 / self._l + self._s2 - float(c @ c), self._s2))
         buf.packed[off : off + i] = c
         buf.packed[off + i] = d
+        buf.packed32[off : off + i + 1] = buf.packed[off : off + i + 1]
         buf.z[i] = (resid - float(c @ buf.z[:i])) / d
 
     def _append_block(self, buf: _SharedBuffers, n: int, stop: int) -> None:
@@ -301,6 +324,7 @@ class GPImplicitSurface:
             if n > 0:
                 buf.packed[off : off + n] = C[:, j]
             buf.packed[off + n : off + n + j + 1] = L22[j, : j + 1]
+            buf.packed32[off : off + n + j + 1] = buf.packed[off : off + n + j + 1]
 
     def _kernel(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """Kernel matrix (7) between centred point sets A (a, 3), B (b, 3)."""
@@ -334,8 +358,13 @@ class GPImplicitSurface:
         np.sqrt(D, out=D)
         return np.reciprocal(D, out=D)
 
-    def _square_factor(self) -> np.ndarray:
-        """Unpacked L as a (n, n) C-ordered read-only array, cached per version."""
+    def _square_factor(self, single_precision: bool = False) -> np.ndarray:
+        """Unpacked L as a (n, n) C-ordered read-only array, cached per version
+        (float32 from the float32 packed copy when ``single_precision``)."""
+        if single_precision:
+            if self._square32 is None:
+                self._square32 = _readonly(_unpack(self._buf.packed32, self._n))
+            return self._square32
         if self._square is None:
             self._square = _readonly(_unpack(self._buf.packed, self._n))
         return self._square
@@ -344,13 +373,14 @@ class GPImplicitSurface:
     def nbytes(self) -> int:
         """Bytes of the arrays this model holds: the buffers (shared with its
         snapshots; the packed Cholesky factor, O(capacity^2), and the
-        O(capacity) rows) and the unpacked factor cached for queries, O(n^2)."""
+        O(capacity) rows) and the unpacked factors cached for queries, O(n^2)."""
         b = self._buf
         if b is None:
             return 0
-        arrays = [b.packed, b.points, b.values, b.aug, b.z, self._b]
-        if self._square is not None:
-            arrays.append(self._square)
+        arrays = [b.packed, b.packed32, b.points, b.values, b.aug, b.z, self._b]
+        for square in (self._square, self._square32):
+            if square is not None:
+                arrays.append(square)
         return sum(a.nbytes for a in arrays)
 
     def condition_number(self) -> float:
@@ -383,24 +413,73 @@ class GPImplicitSurface:
             out[s:e] += self._kappa(rel[s:e], dtype) @ b
         return out
 
-    def variance(self, Q) -> np.ndarray:
-        """GP variance k(q,q) - kappa^T G^-1 kappa, eq. (3). Q (m, 3) -> (m,)."""
-        q = _as_queries(Q)
-        out = np.full(q.shape[0], 1.0 / self._l)
+    def variance(self, Q, *, single_precision: bool = False) -> np.ndarray:
+        """GP variance k(q,q) - kappa^T G^-1 kappa, eq. (3). Q (m, 3) -> (m,).
+
+        ``single_precision=True`` solves with the float32 factor (see the
+        module docstring): about 2x faster, relative error ~1e-6.
+        """
+        return self._variance_terms(_as_queries(Q), single_precision, False)[0]
+
+    def variance_gradient(self, Q, *, single_precision: bool = False) -> np.ndarray:
+        """Gradient of the variance, eq. (6). Q (m, 3) -> (m, 3).
+
+        dk(q,q)/dq = 0 for this stationary kernel, so with w = G^-1 kappa:
+        g_V = -2 w^T dkappa/dq = 2 sum_i w_i k_i^3 (q - x_i).
+        """
+        return self._variance_terms(_as_queries(Q), single_precision, True)[1]
+
+    def variance_and_gradient(
+        self, Q, *, single_precision: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(variance(Q), variance_gradient(Q))``, eqs. (3) and (6), sharing
+        the forward solve ``v = L^-1 kappa``; the same numbers as the two
+        calls (the same solves on the same inputs)."""
+        return self._variance_terms(_as_queries(Q), single_precision, True)
+
+    def _variance_terms(self, q: np.ndarray, single: bool, want_gradient: bool):
+        """Variance (m,) and, if asked, its gradient (m, 3) (else None)."""
+        m = q.shape[0]
+        var = np.full(m, 1.0 / self._l)
+        grad = np.zeros((m, 3)) if want_gradient else None
         if self._n == 0:
-            return out
+            return var, grad
         rel = self._rel(q)
-        L = self._square_factor()
-        for s, e in self._chunks(q.shape[0]):
-            V = solve_triangular(
-                L,
-                self._kappa(rel[s:e]).T,
-                lower=True,
-                check_finite=False,
-                overwrite_b=True,
-            )
-            out[s:e] -= np.einsum("ij,ij->j", V, V)
-        return np.maximum(out, 0.0, out=out)
+        n = self._n
+        P = self._buf.aug[:n, :3]
+        if single and m == 1:
+            # One point: two packed float32 solves, no square factor needed.
+            K = self._kappa(rel)
+            packed = self._buf.packed32
+            v = stpsv(n, packed, K[0].astype(np.float32), lower=0, trans=1)
+            v64 = v.astype(np.float64)  # sums of squares in float64
+            var[0] -= float(v64 @ v64)
+            if want_gradient:
+                w = stpsv(n, packed, v, lower=0, trans=0)  # L^T w = v
+                K *= K * K
+                M = w.astype(np.float64) * K[0]
+                grad[0] = 2.0 * (rel[0] * M.sum() - M @ P)
+            return np.maximum(var, 0.0, out=var), grad
+        L = self._square_factor(single)
+        dtype = L.dtype
+        for s, e in self._chunks(m, per_point=3 if want_gradient else 1):
+            K = self._kappa(rel[s:e])
+            Kt = K.T.astype(dtype) if single else K.T
+            if not want_gradient:
+                V = solve_triangular(
+                    L, Kt, lower=True, check_finite=False, overwrite_b=True
+                )
+                var[s:e] -= _column_sums_of_squares(V)
+                continue
+            V = solve_triangular(L, Kt, lower=True, check_finite=False)
+            var[s:e] -= _column_sums_of_squares(V)
+            W = solve_triangular(
+                L, V, lower=True, trans="T", check_finite=False, overwrite_b=True
+            )  # (n, c) = G^-1 kappa
+            K *= K * K
+            M = W.T * K  # w_i k_i^3, (c, n)
+            grad[s:e] = 2.0 * (rel[s:e] * M.sum(axis=1)[:, None] - M @ P)
+        return np.maximum(var, 0.0, out=var), grad
 
     def mean_gradient(self, Q) -> np.ndarray:
         """Gradient g_F of the mean, eq. (4). Q (m, 3) -> (m, 3).
@@ -435,31 +514,6 @@ class GPImplicitSurface:
         ok = norm > tol
         out = np.zeros_like(g)
         out[ok] = g[ok] / norm[ok, None]
-        return out
-
-    def variance_gradient(self, Q) -> np.ndarray:
-        """Gradient of the variance, eq. (6). Q (m, 3) -> (m, 3).
-
-        dk(q,q)/dq = 0 for this stationary kernel, so with w = G^-1 kappa:
-        g_V = -2 w^T dkappa/dq = 2 sum_i w_i k_i^3 (q - x_i).
-        """
-        q = _as_queries(Q)
-        out = np.zeros((q.shape[0], 3))
-        if self._n == 0:
-            return out
-        rel = self._rel(q)
-        n = self._n
-        L = self._square_factor()
-        P = self._buf.aug[:n, :3]
-        for s, e in self._chunks(q.shape[0], per_point=3):
-            K = self._kappa(rel[s:e])
-            V = solve_triangular(L, K.T, lower=True, check_finite=False)
-            W = solve_triangular(
-                L, V, lower=True, trans="T", check_finite=False, overwrite_b=True
-            )  # (n, c) = G^-1 kappa
-            K *= K * K
-            M = W.T * K  # w_i k_i^3, (c, n)
-            out[s:e] = 2.0 * (rel[s:e] * M.sum(axis=1)[:, None] - M @ P)
         return out
 
     def mean_hessian(self, Q) -> np.ndarray:
@@ -506,9 +560,17 @@ class GPImplicitSurface:
         return out
 
 
+def _column_sums_of_squares(V: np.ndarray) -> np.ndarray:
+    """sum_i V_ij^2 per column, accumulated in float64 whatever V's dtype."""
+    if V.dtype == np.float64:
+        return np.einsum("ij,ij->j", V, V)
+    return np.einsum("ij,ij->j", V, V, dtype=np.float64)
+
+
 def _unpack(packed: np.ndarray, n: int) -> np.ndarray:
-    """Square lower factor (n, n), C order, from row-major lower packed rows."""
-    L = np.zeros((n, n))
+    """Square lower factor (n, n), C order, from row-major lower packed rows
+    (of the packed array's dtype)."""
+    L = np.zeros((n, n), dtype=packed.dtype)
     off = 0
     for i in range(n):
         L[i, : i + 1] = packed[off : off + i + 1]

@@ -89,6 +89,33 @@ def test_variance_gradient_finite_difference(gp, queries):
     _assert_gradient(VarianceAcquisition(), gp, queries)
 
 
+def test_single_precision_variance_acquisition(gp, queries):
+    """The float32 option: the GP's float32 solves, within 1e-4 relative of
+    the float64 acquisition; value_and_gradient is the two calls; a model
+    without the option (duck typing) still gets float64."""
+    exact = VarianceAcquisition()
+    fast = make_acquisition("variance", single_precision=True)
+    assert isinstance(fast, VarianceAcquisition) and fast.single_precision
+    for X in (queries, queries[0]):
+        v, g = fast.value_and_gradient(gp, X)
+        np.testing.assert_array_equal(v, gp.variance(X, single_precision=True))
+        np.testing.assert_array_equal(g, fast.gradient(gp, X))
+        np.testing.assert_allclose(v, exact.value(gp, X), rtol=1e-4)
+        scale = np.abs(exact.gradient(gp, X)).max()
+        np.testing.assert_allclose(g, exact.gradient(gp, X), atol=1e-4 * scale)
+
+    class Float64Only:
+        def variance(self, Q):
+            return gp.variance(Q)
+
+        def variance_gradient(self, Q):
+            return gp.variance_gradient(Q)
+
+    v, g = exact.value_and_gradient(Float64Only(), queries)
+    np.testing.assert_array_equal(v, gp.variance(queries))
+    np.testing.assert_array_equal(g, gp.variance_gradient(queries))
+
+
 @pytest.mark.parametrize("n_d", [(0.0, -1.0, 0.1), (0.0, 1.0, 0.1), (1.0, 2.0, -3.0)])
 def test_normal_finding_gradient_finite_difference(gp, queries, n_d):
     acq = NormalFindingAcquisition(n_d)

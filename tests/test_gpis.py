@@ -359,3 +359,71 @@ def test_condition_number_and_bytes_against_a_dense_matrix(gp, data):
     K = dense_kernel(X, X) + NOISE**2 * np.eye(len(X))
     assert gp.condition_number() == pytest.approx(np.linalg.cond(K), rel=1e-8)
     assert GPImplicitSurface().condition_number() == 1.0
+
+
+def _grown_in_every_way(rng):
+    """A model built by a blocked add, single appends, and a copy-on-write
+    branch (so the float32 factor is written by every path that writes the
+    float64 one), with the same points in a dense solve."""
+    X = np.vstack([sphere_points(rng, 70, 0.15), sphere_points(rng, 20, 0.3)])
+    Y = np.r_[np.zeros(70), np.ones(20)]
+    model = GPImplicitSurface(L_SCALE, NOISE, PRIOR)
+    model.add(X[:40], Y[:40])  # blocked
+    other = model.copy()
+    other.add(X[40] + 0.05, 1.0)  # commits row 40 to the shared buffer
+    for i in range(40, 90):  # the model now copies, then appends row by row
+        model.add(X[i], Y[i])
+    return model, X, Y
+
+
+def test_single_precision_variance_matches_the_dense_solve():
+    """The float32 factor gives eq. (3) and its gradient (6) to ~1e-5 of the
+    float64 model, on the one-point (packed) and the many-point (square)
+    path, for a model grown by every update path."""
+    rng = np.random.default_rng(7)
+    model, X, Y = _grown_in_every_way(rng)
+    Q = rng.uniform(-0.3, 0.3, (30, 3))
+    _, var = dense_posterior(X, Y, Q)
+    grad64 = model.variance_gradient(Q)
+    many = model.variance(Q, single_precision=True)
+    np.testing.assert_allclose(many, var, rtol=1e-4, atol=1e-6)
+    assert np.abs(many - var).max() > 0  # it really is another computation
+    many_grad = model.variance_gradient(Q, single_precision=True)
+    scale = np.abs(grad64).max()
+    np.testing.assert_allclose(many_grad, grad64, atol=1e-4 * scale)
+    for q, v, g in zip(Q, var, grad64, strict=True):
+        one_v, one_g = model.variance_and_gradient(q, single_precision=True)
+        assert one_v.shape == (1,) and one_g.shape == (1, 3)
+        np.testing.assert_allclose(one_v[0], v, rtol=1e-4, atol=1e-6)
+        np.testing.assert_allclose(one_g[0], g, atol=1e-4 * scale)
+
+
+def test_variance_and_gradient_is_the_two_calls_bit_for_bit(gp, data):
+    _, _, Q = data
+    for single in (False, True):
+        v, g = gp.variance_and_gradient(Q, single_precision=single)
+        np.testing.assert_array_equal(v, gp.variance(Q, single_precision=single))
+        np.testing.assert_array_equal(
+            g, gp.variance_gradient(Q, single_precision=single)
+        )
+        v1, g1 = gp.variance_and_gradient(Q[3], single_precision=single)
+        np.testing.assert_array_equal(v1, gp.variance(Q[3], single_precision=single))
+        np.testing.assert_array_equal(
+            g1, gp.variance_gradient(Q[3], single_precision=single)
+        )
+    empty = GPImplicitSurface(L_SCALE, NOISE, PRIOR)
+    v, g = empty.variance_and_gradient(Q, single_precision=True)
+    np.testing.assert_array_equal(v, 1.0 / L_SCALE)
+    np.testing.assert_array_equal(g, 0.0)
+
+
+def test_single_precision_leaves_the_float64_queries_alone(gp, data):
+    """The float32 queries cache their own square factor; the float64 ones
+    give the same bits before and after."""
+    _, _, Q = data
+    before = gp.variance(Q), gp.variance_gradient(Q), gp.mean(Q)
+    gp.variance(Q, single_precision=True)
+    assert gp._square32 is not None and gp._square32.dtype == np.float32
+    after = gp.variance(Q), gp.variance_gradient(Q), gp.mean(Q)
+    for a, b in zip(before, after, strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -475,40 +475,42 @@ def strategy_sim(config: StrategyConfig, gp, x, has_surface=1.0, in_contact=1.0)
     return strategy, simulator, context
 
 
-def test_greedy_direction_is_eq_28():
+@pytest.mark.parametrize("single_precision", [False, True])
+def test_greedy_direction_is_eq_28(single_precision):
     gp = hemisphere_gp()
     alpha = 0.04
-    strategy, simulator, context = strategy_sim(
-        StrategyConfig(kind="greedy", alpha=alpha), gp, _EQUATOR
+    config = StrategyConfig(
+        kind="greedy", alpha=alpha, single_precision=single_precision
     )
+    strategy, simulator, context = strategy_sim(config, gp, _EQUATOR)
     np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
     simulator.AdvanceTo(0.1)  # the t = 0 tick
     d = np.array(strategy.GetOutputPort("direction").Eval(context))
 
-    # Eq. (28) by hand, with finite-difference gradients of eqs. (2) and (3).
+    # Eq. (28) by hand, with finite-difference gradients of eqs. (2) and (3)
+    # of the float64 model; the float32 solves agree to ~1e-5 of alpha.
     x = _EQUATOR
     g_mean = fd_gradient(lambda p: gp.mean(p)[0], x)
     n = g_mean / np.linalg.norm(g_mean)
     g_var = fd_gradient(lambda p: gp.variance(p)[0], x)
     P = np.eye(3) - np.outer(n, n)
     expected = alpha * P @ g_var / np.linalg.norm(P @ g_var)
-    np.testing.assert_allclose(d, expected, atol=1e-7)
+    np.testing.assert_allclose(d, expected, atol=1e-6 if single_precision else 1e-7)
     np.testing.assert_allclose(np.linalg.norm(d), alpha, rtol=1e-12)
     assert abs(d @ n) < 1e-9
-    # ... and exactly the library's step.
+    # ... and exactly the library's step at that precision.
+    acquisition = VarianceAcquisition(single_precision=single_precision)
     np.testing.assert_allclose(
         d,
-        greedy_direction(
-            gp.normal(x)[0], VarianceAcquisition().gradient(gp, x)[0], alpha
-        ),
+        greedy_direction(gp.normal(x)[0], acquisition.gradient(gp, x)[0], alpha),
         atol=1e-15,
     )
     # Toward the unseen lower half, where the variance is high.
     assert d[2] < -0.9 * alpha
+    value = strategy.GetOutputPort("acquisition_value").Eval(context)[0]
+    np.testing.assert_allclose(value, acquisition.value(gp, x)[0], rtol=1e-15)
     np.testing.assert_allclose(
-        strategy.GetOutputPort("acquisition_value").Eval(context)[0],
-        gp.variance(x)[0],
-        rtol=1e-12,
+        value, gp.variance(x)[0], rtol=1e-4 if single_precision else 1e-12
     )
     # With the model unchanged, the next tick keeps the direction.
     simulator.AdvanceTo(0.3)
@@ -626,7 +628,15 @@ def test_strategy_applies_the_range_restriction(below):
     x, alpha, c = _EQUATOR, 0.04, 100.0
     z_limit = x[2] + below
     strategy, simulator, context = strategy_sim(
-        StrategyConfig(kind="greedy", alpha=alpha, z_limit=z_limit, z_penalty=c), gp, x
+        StrategyConfig(
+            kind="greedy",
+            alpha=alpha,
+            z_limit=z_limit,
+            z_penalty=c,
+            single_precision=False,  # compared with float64 to 1e-12
+        ),
+        gp,
+        x,
     )
     simulator.AdvanceTo(0.1)
     d = np.array(strategy.GetOutputPort("direction").Eval(context))
@@ -829,8 +839,9 @@ def test_global_strategy_falls_back_to_greedy_and_replans_on_its_period():
     # equator) until the next re-plan.
     end = first[-1].copy()
     strategy.GetInputPort("contact_point").FixValue(context, end)
+    # (float32 variance solves, the default: ~1e-5 of alpha from float64)
     np.testing.assert_allclose(
-        direction(), _greedy_by_hand(gp, _EQUATOR, alpha), atol=1e-7
+        direction(), _greedy_by_hand(gp, _EQUATOR, alpha), atol=1e-6
     )
     # The ticks at 0.2 ... 0.8 s take the greedy step at the new point; the
     # plan stays as it was (re-planned once a second).

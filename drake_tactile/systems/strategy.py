@@ -32,7 +32,7 @@ def make_acquisition(config: StrategyConfig, desired_normal=None):
     if config.acquisition == "normal_finding":
         base = NormalFindingAcquisition(desired_normal)
     else:
-        base = VarianceAcquisition()
+        base = VarianceAcquisition(single_precision=config.single_precision)
     if config.z_limit is not None:
         return RangeRestriction(base, z_limit=config.z_limit, c=config.z_penalty)
     return base
