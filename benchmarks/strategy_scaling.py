@@ -12,14 +12,20 @@ box scenario's workspace. Measures, median over repeats:
     acquisition (9) on its vertices, the mesh graph, Dijkstra and the
     receding-horizon cut (29); split into its parts;
   * one greedy step query at N = 5000 (the GP normal, the variance
-    gradient and the projection of (28)), the 100 Hz system's per-tick work.
+    gradient and the projection of (28)), the strategy system's per-tick
+    work: on a model whose factor is already unpacked ("warm"), and on a
+    fresh model version (one point appended, as the 5 Hz GP update makes
+    every tick), which for the float64 solves includes unpacking the factor.
+
+Both in float64 and with the float32 solves the strategies use by default
+(``strategy.single_precision``); the last line is the shipped default.
 
 The paper reports that its global strategy slows down past 2000 points;
 this measures where ours stands. Times are absolute (no baseline ratio:
 there is no second implementation to pair with); run it alone on the
 machine. The last line reads
-  ``global replan at N=5000: <t> s (surface <a> s, plan <b> s)  greedy step
-  at N=5000: <c> ms`` (on one line).
+  ``global replan at N=5000: <t> s (surface <a> s, plan <b> s; float64 <d>
+  s)  greedy step at N=5000: <c> ms (...)`` (on one line).
 """
 
 import os
@@ -75,13 +81,34 @@ def timed(fn, repeats: int):
     return statistics.median(times), result
 
 
+def greedy_tick_times(gp, acquisition, points):
+    """Median greedy step [s] on gp (warm caches) and on fresh versions."""
+    greedy = GreedyStrategy(acquisition, alpha=0.04)
+    greedy.step(gp, points[0])  # warm-up: builds the caches this model uses
+    warm = []
+    for p in points:
+        start = time.perf_counter()
+        greedy.step(gp, p)
+        warm.append(time.perf_counter() - start)
+    fresh = []
+    for p in points[:10]:
+        model = gp.copy()
+        model.add(p, 0.0)  # a new version: its caches are empty
+        start = time.perf_counter()
+        greedy.step(model, p)
+        fresh.append(time.perf_counter() - start)
+    return statistics.median(warm), statistics.median(fresh)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 10000])
     args = parser.parse_args()
-    acquisition = make_acquisition("variance")
-    planner = GlobalStrategy(acquisition, horizon=HORIZON)
+    precisions = {
+        "float64": make_acquisition("variance"),
+        "float32": make_acquisition("variance", single_precision=True),
+    }
     x0 = np.array([0.0, -0.27, 0.0])  # on the box's -y face, 2 cm out
     results = {}
     for n in args.sizes:
@@ -91,38 +118,44 @@ def main() -> None:
             return extract_surface(gp, WORKSPACE, PLAN_RESOLUTION, with_variance=False)
 
         t_surface, mesh = timed(surface, args.repeats)
+        for name, acquisition in precisions.items():
+            planner = GlobalStrategy(acquisition, horizon=HORIZON)
 
-        def plan(gp=gp, mesh=mesh):
-            return planner.receding_horizon(planner.plan(gp, mesh, x0))
+            def plan(gp=gp, mesh=mesh, planner=planner):
+                return planner.receding_horizon(planner.plan(gp, mesh, x0))
 
-        t_plan, path = timed(plan, args.repeats)
-        results[n] = (t_surface, t_plan)
-        print(
-            f"N={n:6d}: replan {t_surface + t_plan:7.3f} s = surface "
-            f"{t_surface:.3f} s ({len(mesh.vertices)} vertices) + acquisition, "
-            f"graph, Dijkstra, cut {t_plan:.3f} s (path {len(path)} points)",
-            flush=True,
-        )
-    greedy = GreedyStrategy(acquisition, alpha=0.04)
+            t_plan, path = timed(plan, args.repeats)
+            results[n, name] = (t_surface, t_plan)
+            print(
+                f"N={n:6d} {name}: replan {t_surface + t_plan:7.3f} s = surface "
+                f"{t_surface:.3f} s ({len(mesh.vertices)} vertices) + acquisition, "
+                f"graph, Dijkstra, cut {t_plan:.3f} s (path {len(path)} points)",
+                flush=True,
+            )
     n_greedy = 5000
     gp = explored_gp(n_greedy)
     rng = np.random.default_rng(1)
     points = Box(size=(0.5, 0.5, 0.25)).sample_surface(50, rng) * 1.05
-    # Warm-up, then the median over many single-point queries.
-    greedy.step(gp, points[0])
-    times = []
-    for p in points:
-        start = time.perf_counter()
-        greedy.step(gp, p)
-        times.append(time.perf_counter() - start)
-    t_greedy = statistics.median(times)
-    print(f"greedy step at N={n_greedy}: {1e3 * t_greedy:.2f} ms (median of 50)")
-    if 5000 in results:
-        t_surface, t_plan = results[5000]
+    greedy = {}
+    for name, acquisition in precisions.items():
+        warm, fresh = greedy_tick_times(gp, acquisition, points)
+        greedy[name] = warm, fresh
+        print(
+            f"greedy step at N={n_greedy} {name}: {1e3 * warm:.2f} ms warm "
+            f"(median of 50), {1e3 * fresh:.2f} ms on a new model version "
+            "(median of 10)",
+            flush=True,
+        )
+    if (5000, "float32") in results:
+        t_surface, t_plan = results[5000, "float32"]
+        t64 = sum(results[5000, "float64"])
+        warm, fresh = greedy["float32"]
         print(
             f"global replan at N=5000: {t_surface + t_plan:.3f} s (surface "
-            f"{t_surface:.3f} s, plan {t_plan:.3f} s)  greedy step at "
-            f"N={n_greedy}: {1e3 * t_greedy:.2f} ms"
+            f"{t_surface:.3f} s, plan {t_plan:.3f} s; float64 {t64:.3f} s)  "
+            f"greedy step at N={n_greedy}: {1e3 * warm:.2f} ms "
+            f"({1e3 * fresh:.2f} ms on a new version; float64 "
+            f"{1e3 * greedy['float64'][0]:.2f} / {1e3 * greedy['float64'][1]:.2f} ms)"
         )
 
 
