@@ -118,6 +118,21 @@ def main() -> None:
             return extract_surface(gp, WORKSPACE, PLAN_RESOLUTION, with_variance=False)
 
         t_surface, mesh = timed(surface, args.repeats)
+        plans = {
+            name: GlobalStrategy(acquisition, horizon=HORIZON).plan_details(
+                gp, mesh, x0
+            )
+            for name, acquisition in precisions.items()
+        }
+        a64 = plans["float64"].vertex_acquisition
+        a32 = plans["float32"].vertex_acquisition
+        print(
+            f"N={n:6d} float32 against float64 on {len(a64)} vertices: variance "
+            f"max abs diff {np.abs(a32 - a64).max():.2e} (max relative "
+            f"{(np.abs(a32 - a64) / a64).max():.2e}), same target vertex: "
+            f"{plans['float32'].target == plans['float64'].target}",
+            flush=True,
+        )
         for name, acquisition in precisions.items():
             planner = GlobalStrategy(acquisition, horizon=HORIZON)
 
@@ -136,6 +151,17 @@ def main() -> None:
     gp = explored_gp(n_greedy)
     rng = np.random.default_rng(1)
     points = Box(size=(0.5, 0.5, 0.25)).sample_surface(50, rng) * 1.05
+    turns = []
+    for p in points:
+        d64, d32 = (
+            GreedyStrategy(a, alpha=0.04).step(gp, p) for a in precisions.values()
+        )
+        cosine = float(d64 @ d32) / float(np.linalg.norm(d64) * np.linalg.norm(d32))
+        turns.append(np.degrees(np.arccos(min(1.0, cosine))))
+    print(
+        f"greedy step at N={n_greedy}: float32 direction within "
+        f"{max(turns):.2e} degrees of float64's (largest of 50)"
+    )
     greedy = {}
     for name, acquisition in precisions.items():
         warm, fresh = greedy_tick_times(gp, acquisition, points)
