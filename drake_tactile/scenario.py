@@ -169,9 +169,9 @@ class StrategyConfig:
     # Global strategy: marching-cubes spacing of the planning mesh [m].
     plan_resolution: float = 0.03
     # The variance acquisition (9) and its gradient (6) in float32 (the GP
-    # model, its mean and every reported figure stay float64): about half the
-    # cost of these memory-bound solves past a few thousand points, relative
-    # error ~1e-4 (docs/performance.md, docs/decisions.md). False: float64.
+    # model, its mean, U and the scores stay float64): about half the cost of
+    # these solves past a few thousand points, relative error ~1e-4
+    # (docs/performance.md, docs/decisions.md). False: float64.
     single_precision: bool = True
 
 
