@@ -70,8 +70,8 @@ class VarianceAcquisition(Acquisition):
     Args:
         single_precision: evaluate both with the GP's float32 factor
             (``GPImplicitSurface.variance(..., single_precision=True)``):
-            about half the cost past a few thousand points, relative error
-            ~1e-4. The default is the float64 model's exact solve.
+            about half the cost past a few thousand points, ~1e-5 absolute
+            error (docs/decisions.md). The default is the float64 solve.
     """
 
     def __init__(self, *, single_precision: bool = False):

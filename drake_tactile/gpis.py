@@ -32,9 +32,12 @@ Numerics
 * ``single_precision=True`` on the variance queries solves with a float32
   copy of the factor: a packed one appended row by row beside the float64
   buffer (one point: ``stpsv``, no square copy at all) and, for many points,
-  a float32 square built lazily once per version. Half the memory traffic of
-  the float64 solves, which are bound by it; relative error ~1e-6 (the
-  factor's condition number is the square root of ``G``'s). The model, its
+  a float32 square built lazily once per version: half the memory traffic
+  (one point) or the arithmetic (many points) of the float64 solves. The
+  solves' relative error is ~1e-6 (the factor's condition number is the
+  square root of ``G``'s); the variance k(q,q) - |v|^2 loses more to
+  cancellation: ~1e-5 absolute against the prior 1/l, which is a few tenths
+  of a percent where thousands of points make it small. The model, its
   factor and every float64 query are unchanged by it.
 
 Every query method accepts ``Q`` of shape ``(m, 3)`` or a single point of
@@ -417,7 +420,7 @@ class GPImplicitSurface:
         """GP variance k(q,q) - kappa^T G^-1 kappa, eq. (3). Q (m, 3) -> (m,).
 
         ``single_precision=True`` solves with the float32 factor (see the
-        module docstring): about 2x faster, relative error ~1e-6.
+        module docstring): about 2x faster, ~1e-5 absolute error.
         """
         return self._variance_terms(_as_queries(Q), single_precision, False)[0]
 
@@ -433,8 +436,9 @@ class GPImplicitSurface:
         self, Q, *, single_precision: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(variance(Q), variance_gradient(Q))``, eqs. (3) and (6), sharing
-        the forward solve ``v = L^-1 kappa``; the same numbers as the two
-        calls (the same solves on the same inputs)."""
+        the forward solve ``v = L^-1 kappa``: the same solves on the same
+        inputs as the two calls, so the same bits where the queries fit one
+        chunk (always for a single point)."""
         return self._variance_terms(_as_queries(Q), single_precision, True)
 
     def _variance_terms(self, q: np.ndarray, single: bool, want_gradient: bool):

@@ -170,7 +170,7 @@ class StrategyConfig:
     plan_resolution: float = 0.03
     # The variance acquisition (9) and its gradient (6) in float32 (the GP
     # model, its mean, U and the scores stay float64): about half the cost of
-    # these solves past a few thousand points, relative error ~1e-4
+    # these solves past a few thousand points, ~1e-5 absolute error
     # (docs/performance.md, docs/decisions.md). False: float64.
     single_precision: bool = True
 
