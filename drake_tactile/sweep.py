@@ -24,7 +24,6 @@ first touch, largest 1 kHz contact force <= 1.5x the limit, and U falling at
 least 5x from 1 m of travel to the end.
 """
 
-
 import concurrent.futures as cf
 import copy
 import csv
@@ -34,6 +33,7 @@ import math
 import multiprocessing
 import os
 import re
+import signal
 import sys
 import time
 import zlib
@@ -424,15 +424,19 @@ def _is_finished(case_dir: Path, case: Case) -> bool:
 def run_case(case_dir: str) -> dict:
     """Runs the case in ``case_dir`` (its ``scenario.yaml``) and writes
     ``case.json``. An exception is recorded, not raised. Returns the status."""
+    global _case_running
     case_dir = Path(case_dir)
     (case_dir / "case.json").unlink(missing_ok=True)
     start = time.perf_counter()
     status = {"case_id": case_dir.name, "status": "done", "error": None}
     try:
         scenario = load_scenario(case_dir / "scenario.yaml")
+        _case_running = True
         run(scenario, case_dir, meshcat=None, progress=False)
     except Exception as e:
         status.update(status="failed", error=f"{type(e).__name__}: {first_line(e)}")
+    finally:
+        _case_running = False
     status["wall_time_s"] = time.perf_counter() - start
     write_text_atomic(case_dir / "case.json", json.dumps(status, indent=1))
     return status
@@ -482,8 +486,37 @@ class _Bar:
         self._bar.close()
 
 
+# In a worker process: whether a case is running, and whether it is stopping
+# (see _stop_worker_run).
+_case_running = False
+_worker_stopping = False
+
+
+def _stop_worker_run(signum, frame):
+    """A worker's SIGINT / SIGTERM: the first one stops the running case the
+    way Ctrl-C stops ``explore`` (the run writes what it learned, with its
+    stop reason); later ones are ignored so that the writing completes (on
+    Ctrl-C in a terminal a worker gets SIGINT and then the sweep's SIGTERM)."""
+    global _worker_stopping
+    if _worker_stopping or not _case_running:
+        return  # between cases the pool's shutdown ends the worker
+    _worker_stopping = True
+    raise KeyboardInterrupt("SIGTERM" if signum == signal.SIGTERM else "")
+
+
+def _init_worker() -> None:
+    signal.signal(signal.SIGINT, _stop_worker_run)
+    signal.signal(signal.SIGTERM, _stop_worker_run)
+
+
 def _run_local(dirs: list[str], workers: int, bar: _Bar) -> None:
-    """Runs the cases on ``workers`` fresh processes, one BLAS thread each."""
+    """Runs the cases on ``workers`` fresh processes, one BLAS thread each.
+
+    Stopped (Ctrl-C, or SIGTERM through the CLI), it cancels the cases not
+    started and stops the running ones at once: each writes its partial
+    run.json (stop reason "interrupted" or "terminated (SIGTERM)") and no
+    case.json, so the next invocation runs it again.
+    """
     os.environ.update(_single_thread_env())
     if workers <= 1:
         for d in dirs:
@@ -492,7 +525,9 @@ def _run_local(dirs: list[str], workers: int, bar: _Bar) -> None:
         return
     # "spawn": no forked copy of this process's pydrake or BLAS state.
     context = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with cf.ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_init_worker
+    ) as pool:
         pending = {pool.submit(run_case, d) for d in dirs}
         bar.started(min(workers, len(dirs)))
         try:
@@ -505,6 +540,10 @@ def _run_local(dirs: list[str], workers: int, bar: _Bar) -> None:
         except BaseException:
             for future in pending:
                 future.cancel()
+            # The running cases would otherwise go on to their end (a
+            # SIGTERM reaches this process only): stop them now.
+            for child in multiprocessing.active_children():
+                child.terminate()
             raise
 
 

@@ -5,8 +5,10 @@ import csv
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -449,3 +451,69 @@ def test_a_case_recorded_by_an_older_version_counts_as_finished(tmp_path):
         case.scenario_yaml.replace("force_limit: 3.0", "force_limit: 2.0")
     )
     assert not sweep_module._is_finished(d, case)
+
+
+@pytest.mark.slow
+def test_sigterm_stops_a_parallel_sweep_at_once_and_keeps_what_it_learned(tmp_path):
+    """SIGTERM reaches the sweep's own process only: it must stop its running
+    cases too, not wait for them to reach their budget (50 m here, an hour
+    each). Each writes a partial run.json with its stop reason and no
+    case.json (so a resume runs it again); the CLI says so on one line."""
+    spec = _spec(
+        tmp_path,
+        """
+name: long
+scenario: sphere_greedy
+set: ["stop.max_travel=50"]
+objects:
+  - {shape: sphere, radius: 0.12}
+seeds: [0, 1]
+strategies: [greedy]
+""",
+    )
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [*CLI, "sweep", str(spec), "--out", str(out), "--workers", "2"],
+        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, for the clean-up
+    )
+    try:
+        _stop_a_long_sweep(process, out)
+    finally:
+        try:  # a failed test leaves no sweep or worker behind
+            os.killpg(process.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    report(out, progress=False)
+    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
+    assert {r["status"] for r in rows.values()} == {"incomplete"}
+
+
+def _stop_a_long_sweep(process, out):
+    logs = [
+        out / "cases" / f"sphere_greedy_s{seed}" / "tactile_log.csv" for seed in (0, 1)
+    ]
+    deadline = time.monotonic() + 240
+    # Both cases running, each past a few tactile points.
+    while not all(p.exists() and len(p.read_text().splitlines()) > 4 for p in logs):
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline, "the cases did not start"
+        time.sleep(0.2)
+    process.send_signal(signal.SIGTERM)
+    stopped = time.monotonic()
+    _, err = process.communicate(timeout=120)
+    assert time.monotonic() - stopped < 60  # not an hour
+    assert process.returncode == 143, err
+    assert "Traceback" not in err
+    assert "terminated" in err
+    for log in logs:
+        case = log.parent
+        record = json.loads((case / "run.json").read_text())
+        assert record["summary"]["stop_reason"] == "terminated (SIGTERM)"
+        # What it learned: every point of its log, at least the 4 waited for.
+        n_logged = len(log.read_text().splitlines()) - 1
+        assert record["summary"]["n_points"] == n_logged >= 4
+        assert not (case / "case.json").exists()
