@@ -76,6 +76,12 @@ CRITERIA = {
 MIN_CONTACT_FRACTION = 0.9
 MAX_FORCE_RATIO = 1.5
 MIN_U_DROP = 5.0
+# Normal finding (30): a case passes when every desired normal is declared
+# found, the true surface normal at each goal point lies within this angle
+# of n_d, and the travel to each goal is within this multiple of the
+# shortest path on the true surface from where the search for it began.
+MAX_GOAL_ANGLE_DEG = 10.0
+MAX_GOAL_TRAVEL_RATIO = 2.0
 # Object parameters a size scale multiplies (lengths; a bowl's wall
 # thickness stays what it is).
 _SCALED_FIELDS = ("size", "radius", "height", "radii", "diameter")
@@ -156,6 +162,9 @@ class Case:
     scale: float
     # The resolved scenario as YAML.
     scenario_yaml: str
+    # Why the case cannot run (its scenario fails validation, e.g. a drawn
+    # placement puts the object over the robot's start), or None.
+    invalid: str | None = None
 
 
 def load_sweep_spec(name_or_path: str | Path) -> tuple[SweepSpec, Path]:
@@ -321,7 +330,11 @@ def expand_cases(
 ) -> list[Case]:
     """The spec's cases, in a deterministic order, each scenario validated.
 
-    Raises ScenarioError on the first case whose scenario is invalid.
+    A case whose drawn scenario fails validation (a placement or size that
+    puts the object over the robot's start or out of the workspace) keeps
+    the one-line reason in ``invalid``: the sweep records it as failed
+    without running it. Raises ScenarioError (naming the first case) when
+    no case is valid, which is a fault of the spec itself.
     """
     base_path = spec.scenario
     if Path(base_path).suffix in (".yaml", ".yml"):
@@ -374,7 +387,11 @@ def expand_cases(
                     parts = [label, short, *combo]
                     case_id = _slug("__".join([*parts, f"s{seed}"]))
                     scenario.name = f"{spec.name}/{case_id}"
-                    validate_scenario(scenario)
+                    try:
+                        validate_scenario(scenario)
+                        invalid = None
+                    except ScenarioError as e:
+                        invalid = first_line(e)
                     cases.append(
                         Case(
                             case_id=case_id,
@@ -387,8 +404,11 @@ def expand_cases(
                             yaw=yaw,
                             scale=scale,
                             scenario_yaml=yaml_dump_typed(scenario),
+                            invalid=invalid,
                         )
                     )
+    if cases and all(c.invalid for c in cases):
+        raise ScenarioError(f"case {cases[0].case_id}: {cases[0].invalid}")
     ids = [c.case_id for c in cases]
     if len(set(ids)) != len(ids):
         raise ScenarioError("two cases of the sweep got the same name")
@@ -440,6 +460,17 @@ def run_case(case_dir: str) -> dict:
     status["wall_time_s"] = time.perf_counter() - start
     write_text_atomic(case_dir / "case.json", json.dumps(status, indent=1))
     return status
+
+
+def _record_not_run(case_dir: Path, reason: str) -> None:
+    """case.json of a case that cannot run (its scenario is invalid)."""
+    status = {
+        "case_id": case_dir.name,
+        "status": "failed",
+        "error": f"not run: {reason}",
+        "wall_time_s": 0.0,
+    }
+    write_text_atomic(case_dir / "case.json", json.dumps(status, indent=1))
 
 
 def _single_thread_env() -> dict:
@@ -614,17 +645,28 @@ def run_sweep(
         ],
     }
     write_text_atomic(out / "sweep.json", json.dumps(index, indent=1))
-    todo = []
+    todo, invalid = [], []
     for case in cases:
         case_dir = cases_dir / case.case_id
         if _is_finished(case_dir, case):
             continue
         case_dir.mkdir(exist_ok=True)
         write_text_atomic(case_dir / "scenario.yaml", case.scenario_yaml)
+        if case.invalid:
+            _record_not_run(case_dir, case.invalid)
+            invalid.append(case)
+            continue
         todo.append(str(case_dir))
     if progress:
+        if invalid:
+            print(
+                f"Sweep '{spec.name}': {len(invalid)} case(s) cannot run and are "
+                f"recorded as failed, e.g. {invalid[0].case_id}: {invalid[0].invalid}",
+                flush=True,
+            )
         print(
-            f"Sweep '{spec.name}': {len(cases)} cases, {len(cases) - len(todo)} "
+            f"Sweep '{spec.name}': {len(cases)} cases, "
+            f"{len(cases) - len(todo) - len(invalid)} "
             f"already finished, {len(todo)} to run on "
             + (
                 f"Ray ({ray_address})"
@@ -750,7 +792,32 @@ def case_row(case: dict, case_dir: Path) -> dict:
         row["pass_all"] = (
             row["pass_contact"] and row["pass_force"] and (row["pass_u_drop"])
         )
+    if s.get("normal_goals"):
+        row.update(_normal_goal_figures(s["normal_goals"]))
     return row
+
+
+def _normal_goal_figures(goals: list[dict]) -> dict:
+    """The normal-finding columns of a case: goals found, the worst true
+    angle to n_d and the worst travel over shortest path, and the pass."""
+    found = [g for g in goals if g.get("found")]
+    angles = [g["angle_error_deg"] for g in found]
+    ratios = []
+    for g in found:
+        shortest, travel = g["shortest_path_m"], g["travel_m"]
+        if shortest > 1e-9:
+            ratios.append(travel / shortest)
+        else:  # found where its search began
+            ratios.append(1.0 if travel <= 1e-9 else math.inf)
+    return {
+        "goals_found": len(found),
+        "goals": len(goals),
+        "worst_goal_angle_deg": max(angles) if angles else None,
+        "worst_goal_travel_ratio": max(ratios) if ratios else None,
+        "pass_normal_goals": len(found) == len(goals)
+        and all(a <= MAX_GOAL_ANGLE_DEG for a in angles)
+        and all(r <= MAX_GOAL_TRAVEL_RATIO for r in ratios),
+    }
 
 
 def _fmt(value, spec=".3g"):
@@ -837,6 +904,9 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
             f"limit) in `{worst['case_id']}`.",
             "",
         ]
+    finding = [r for r in done if r.get("pass_normal_goals") is not None]
+    if finding:
+        lines += _normal_finding_lines(finding)
     groups: dict[str, list[dict]] = {}
     for r in done:
         groups.setdefault(r["group"], []).append(r)
@@ -901,6 +971,42 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
         lines += ["", "## Failed cases", ""]
         lines += [f"- `{r['case_id']}`: {r['error']}" for r in failed]
     return "\n".join(lines) + "\n"
+
+
+def _normal_finding_lines(rows: list[dict]) -> list[str]:
+    """The normal-finding section of summary.md: the rate and worst cases."""
+    lines = [
+        "## Normal finding",
+        "",
+        "| criterion | pass rate |",
+        "|---|---|",
+        f"| every goal found, true normal within {MAX_GOAL_ANGLE_DEG:g} deg of "
+        f"n_d, travel within {MAX_GOAL_TRAVEL_RATIO:g}x the shortest true path "
+        f"| {_rate(rows, 'pass_normal_goals')} |",
+        "",
+    ]
+    missed = [r for r in rows if r["goals_found"] < r["goals"]]
+    if missed:
+        lines.append(
+            "Goals not found: "
+            + ", ".join(
+                f"`{r['case_id']}` ({r['goals_found']}/{r['goals']})" for r in missed
+            )
+            + "."
+        )
+    for key, what, unit in (
+        ("worst_goal_angle_deg", "Largest true angle to n_d", " deg"),
+        ("worst_goal_travel_ratio", "Largest travel over shortest path", "x"),
+    ):
+        scored = [r for r in rows if r[key] is not None]
+        if scored:
+            worst = max(scored, key=lambda r, key=key: r[key])
+            median = _median_iqr([r[key] for r in scored])
+            lines.append(
+                f"{what}: {_fmt(worst[key])}{unit} in `{worst['case_id']}` "
+                f"(median [IQR] over the cases: {median})."
+            )
+    return [*lines, ""]
 
 
 def _plot_object(label: str, curves_by_group: dict, path: Path) -> None:

@@ -431,6 +431,139 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     assert [r["pass_all"] for r in csv_rows] == ["True", "False", "False"]
 
 
+# Expanding paper_fig3 and robust_cylinder validates 100 and 50 cases with
+# yawed ellipsoids (their bounds and signed distances are meshed), 40-50 s
+# each; both run in full in docs/results.md, so the suite leaves them out.
+_SLOW_TO_EXPAND = {"paper_fig3", "robust_cylinder"}
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        p
+        for p in sorted((ROOT / "sweeps").glob("*.yaml"))
+        if p.stem not in _SLOW_TO_EXPAND
+    ],
+    ids=lambda p: p.stem,
+)
+def test_shipped_sweeps_expand_into_runnable_cases(path):
+    """A shipped spec gives distinct cases, some of which can run, and the
+    ones that can load as scenarios (robust_pr2's tuned start lies inside
+    some of its drawn bowls: those are recorded as not run)."""
+    spec, base = load_sweep_spec(path)
+    cases = expand_cases(spec, base)
+    assert cases and len({c.case_id for c in cases}) == len(cases)
+    valid = [c for c in cases if c.invalid is None]
+    assert valid
+    for case in valid[:: max(1, len(valid) // 5)]:
+        load_scenario(case.scenario_yaml)
+    if path.stem != "robust_pr2":
+        assert len(valid) == len(cases), [c.invalid for c in cases if c.invalid]
+
+
+def test_a_case_that_cannot_run_is_recorded_and_the_others_run(tmp_path):
+    """A drawn object that swallows the robot's start is a case that cannot
+    run: recorded as failed with the reason, not run, while the valid case
+    runs; the report lists it; exit status 1 (a case failed). When no case
+    can run, the spec itself is at fault: refused before anything runs."""
+    from drake_tactile.cli import main
+
+    spec = _spec(
+        tmp_path,
+        """
+name: partly
+scenario: sphere_greedy
+set: ["stop.max_travel=0.05"]
+objects:
+  - {shape: sphere, radius: 0.1}
+  - {shape: sphere, radius: 0.5}
+strategies: [random]
+""",
+    )
+    spec_obj, base = load_sweep_spec(spec)
+    cases = {c.case_id: c for c in expand_cases(spec_obj, base)}
+    assert cases["sphere1_random_s0"].invalid is None
+    assert "inside the object" in cases["sphere2_random_s0"].invalid
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 1
+    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
+    assert rows["sphere1_random_s0"]["status"] == "done"
+    assert rows["sphere2_random_s0"]["status"] == "failed"
+    assert rows["sphere2_random_s0"]["error"].startswith("not run: ")
+    assert not (out / "cases" / "sphere2_random_s0" / "run.json").exists()
+    text = (out / "summary.md").read_text()
+    assert "- `sphere2_random_s0`: not run: " in text
+
+    only_bad = _spec(
+        tmp_path,
+        """
+name: none
+scenario: sphere_greedy
+objects:
+  - {shape: sphere, radius: 0.5}
+strategies: [random]
+""",
+        name="none.yaml",
+    )
+    spec_obj, base = load_sweep_spec(only_bad)
+    with pytest.raises(ScenarioError, match="case sphere_random_s0: .*inside"):
+        expand_cases(spec_obj, base)
+
+
+def _goal(found, angle=None, travel=None, shortest=None):
+    return {
+        "desired_normal": [0.0, -1.0, 0.0],
+        "found": found,
+        "angle_error_deg": angle,
+        "travel_m": travel,
+        "shortest_path_m": shortest,
+    }
+
+
+def test_report_scores_normal_finding_against_hand_computed_values(tmp_path):
+    """Every goal found, its true normal within 10 deg of n_d and its travel
+    within 2x the shortest true path (issue 12), per case and as a rate."""
+    out = tmp_path / "sweep"
+    goals = {
+        "ok": [_goal(True, 3.0, 0.30, 0.20), _goal(True, 9.5, 0.50, 0.26)],
+        "far": [_goal(True, 2.0, 0.30, 0.20), _goal(True, 1.0, 0.61, 0.30)],
+        "tilted": [_goal(True, 10.5, 0.10, 0.10), _goal(True, 0.0, 0.2, 0.2)],
+        "missed": [_goal(True, 4.0, 0.25, 0.25), _goal(False, travel=2.0)],
+    }
+    cases = []
+    for case_id, case_goals in goals.items():
+        cases.append(
+            _fake_case(
+                out,
+                case_id,
+                "sphere / greedy",
+                "greedy",
+                u=[(0.5, 1.0), (1.0, 0.5)],
+                h=[(0.5, 0.1), (1.0, 0.05)],
+                contact=0.95,
+                force=3.0,
+                travel=1.0,
+            )
+        )
+        record = json.loads((out / "cases" / case_id / "run.json").read_text())
+        record["summary"]["normal_goals"] = case_goals
+        (out / "cases" / case_id / "run.json").write_text(json.dumps(record))
+    (out / "sweep.json").write_text(json.dumps({"name": "nf", "cases": cases}))
+    rows = {r["case_id"]: r for r in report(out, progress=False)["rows"]}
+    assert [rows[k]["pass_normal_goals"] for k in goals] == [True, False, False, False]
+    assert rows["ok"]["worst_goal_angle_deg"] == 9.5
+    assert rows["ok"]["worst_goal_travel_ratio"] == pytest.approx(0.5 / 0.26)
+    assert rows["far"]["worst_goal_travel_ratio"] == pytest.approx(0.61 / 0.30)
+    assert rows["missed"]["goals_found"] == 1 and rows["missed"]["goals"] == 2
+    text = (out / "summary.md").read_text()
+    assert "| 25 % (1/4) |" in text
+    assert "Goals not found: `missed` (1/2)." in text
+    assert "Largest true angle to n_d: 10.5 deg in `tilted`" in text
+    # Ratios 1.92, 2.03, 1.0, 1.0 -> the worst 2.03 in `far`, median 1.46.
+    assert "Largest travel over shortest path: 2.03x in `far`" in text
+    assert "(median [IQR] over the cases: 1.46 [1, 1.95])" in text
+
+
 def test_a_case_recorded_by_an_older_version_counts_as_finished(tmp_path):
     """A scenario.yaml without a field added since (at its default) is the
     same case; one with a changed value is not."""
