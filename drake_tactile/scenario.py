@@ -22,6 +22,11 @@ class ScenarioError(ValueError):
     """A scenario that cannot be loaded or does not make sense."""
 
 
+class PlacementError(ScenarioError):
+    """The object's pose or size conflicts with the robot's start or its
+    workspace (a sweep records such a drawn case as not run)."""
+
+
 @dc.dataclass
 class ObjectConfig:
     """The unknown object (see :mod:`drake_tactile.objects`)."""
@@ -629,18 +634,19 @@ def _validate_object(s: Scenario) -> None:
     lower, upper = obj.bounds
     ws_lower = np.asarray(s.gp.workspace_lower, dtype=float)
     ws_upper = np.asarray(s.gp.workspace_upper, dtype=float)
-    _check(
-        bool(np.all(upper > ws_lower) and np.all(lower < ws_upper)),
-        f"the object (bounds {np.round(lower, 3).tolist()} to "
-        f"{np.round(upper, 3).tolist()}) lies outside the workspace gp.workspace_lower "
-        f"{s.gp.workspace_lower} to gp.workspace_upper {s.gp.workspace_upper}",
-    )
+    if not (np.all(upper > ws_lower) and np.all(lower < ws_upper)):
+        raise PlacementError(
+            f"the object (bounds {np.round(lower, 3).tolist()} to "
+            f"{np.round(upper, 3).tolist()}) lies outside the workspace "
+            f"gp.workspace_lower {s.gp.workspace_lower} to gp.workspace_upper "
+            f"{s.gp.workspace_upper}"
+        )
     start = np.asarray(s.robot.initial_tip_position, dtype=float)
-    _check(
-        float(obj.signed_distance(start)[0]) > 0.0,
-        f"robot.initial_tip_position {s.robot.initial_tip_position} lies inside "
-        "the object",
-    )
+    if not float(obj.signed_distance(start)[0]) > 0.0:
+        raise PlacementError(
+            f"robot.initial_tip_position {s.robot.initial_tip_position} lies "
+            "inside the object"
+        )
 
 
 def scenario_to_dict(s: Scenario) -> dict:

@@ -45,6 +45,7 @@ from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load
 from drake_tactile.run import run, write_text_atomic
 from drake_tactile.scenario import (
     ObjectConfig,
+    PlacementError,
     ScenarioError,
     first_line,
     load_scenario,
@@ -330,11 +331,11 @@ def expand_cases(
 ) -> list[Case]:
     """The spec's cases, in a deterministic order, each scenario validated.
 
-    A case whose drawn scenario fails validation (a placement or size that
-    puts the object over the robot's start or out of the workspace) keeps
-    the one-line reason in ``invalid``: the sweep records it as failed
-    without running it. Raises ScenarioError (naming the first case) when
-    no case is valid, which is a fault of the spec itself.
+    A case whose drawn placement or size puts the object over the robot's
+    start or out of the workspace (a PlacementError) keeps the one-line
+    reason in ``invalid``: the sweep records it as failed without running
+    it. Any other invalid case, or no runnable case at all, is a fault of
+    the spec: ScenarioError (naming the case when it is a placement).
     """
     base_path = spec.scenario
     if Path(base_path).suffix in (".yaml", ".yml"):
@@ -390,7 +391,7 @@ def expand_cases(
                     try:
                         validate_scenario(scenario)
                         invalid = None
-                    except ScenarioError as e:
+                    except PlacementError as e:  # other faults refuse the spec
                         invalid = first_line(e)
                     cases.append(
                         Case(

@@ -646,7 +646,9 @@ def _stop_a_long_sweep(process, out):
         case = log.parent
         record = json.loads((case / "run.json").read_text())
         assert record["summary"]["stop_reason"] == "terminated (SIGTERM)"
-        # What it learned: every point of its log, at least the 4 waited for.
+        # What it learned: at least every point of its log (the log, the
+        # SIGKILL safety net, may miss the point of the tick it was stopped
+        # in), and at least the 4 waited for.
         n_logged = len(log.read_text().splitlines()) - 1
-        assert record["summary"]["n_points"] == n_logged >= 4
+        assert record["summary"]["n_points"] >= n_logged >= 4
         assert not (case / "case.json").exists()
