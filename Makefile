@@ -1,4 +1,7 @@
-# Two entry points: `make demo` and `make test`. Each creates .venv with the
+# Two entry points: `make demo` and `make test`. The suite runs on two
+# processes (pytest-xdist, one file per process at a time), then the
+# headless-Chromium tests alone: Chromium renders in software and, beside a
+# busy second process, one screenshot took 160 s instead of 6. Each creates .venv with the
 # pinned dependencies on first use.
 PYTHON ?= python3
 VENV := .venv
@@ -18,7 +21,8 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder -m "not browser"
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -m browser
 
 # The README's pictures, from real runs: the flagship's surface.png and its
 # U / Hausdorff plots, and the Fig. 3e/f comparison on the box.

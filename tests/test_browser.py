@@ -43,17 +43,19 @@ CHROMIUM_FLAGS = [
     "--disable-component-update",
     "--disable-sync",
     "--window-size=1280,800",
-    "--virtual-time-budget=10000",
 ]
 # Seen at the default camera after 0.3 m of travel: ~1600 surface-coloured
 # and ~1000 robot-red pixels of 1280 x 800.
 MIN_SURFACE_PIXELS = 300
 MIN_RED_PIXELS = 100
-# Per Chromium run [s], and runs before a screenshot counts as failed.
-SCREENSHOT_TIMEOUT = 40
-SCREENSHOT_ATTEMPTS = 4
+# How long a page may take to show the scene [s], and Chromium starts
+# before a page that hangs the DevTools pipe counts as failed.
+SCREENSHOT_DEADLINE = 60.0
+CHROMIUM_ATTEMPTS = 3
 
-pytestmark = pytest.mark.slow
+# make test runs these apart from the other tests (Makefile): Chromium
+# renders in software and is starved beside a busy second test process.
+pytestmark = [pytest.mark.slow, pytest.mark.browser]
 
 
 @pytest.fixture(scope="module")
@@ -82,49 +84,53 @@ def explored(tmp_path_factory):
 
 
 def _screenshot(chromium: str, url: str, tmp_path, name: str) -> np.ndarray:
-    """Chromium's screenshot of ``url``.
+    """Chromium's screenshot of ``url`` once it shows the scene.
 
-    Headless Chromium (software WebGL) hangs at random on these pages:
-    measured here, 2 of 10 runs on the same file never finished within 30 s,
-    while the others took 1.6-10 s. A run that has not finished in
-    ``SCREENSHOT_TIMEOUT`` is killed and tried again with a fresh profile,
-    up to ``SCREENSHOT_ATTEMPTS`` times. A run that ends and draws nothing
-    still fails.
+    Over the DevTools pipe (:class:`DevTools`): the page is opened and
+    screenshotted every second until :func:`_scene_problem` finds nothing
+    missing, or for ``SCREENSHOT_DEADLINE`` s; the last screenshot is
+    returned. The one-shot ``--screenshot --virtual-time-budget`` run this
+    replaced hung at random on these pages (2 of 10 runs here on one file,
+    and on 2026-12-21 one of four 40 s attempts in a row, the machine
+    otherwise idle), because the page never settles: Meshcat keeps drawing.
     """
-    png = tmp_path / f"{name}.png"
-    for attempt in range(SCREENSHOT_ATTEMPTS):
-        profile = tmp_path / f"profile_{name}_{attempt}"
+    for attempt in range(CHROMIUM_ATTEMPTS):
+        devtools = DevTools(chromium, tmp_path / f"profile_{name}_{attempt}")
         try:
-            proc = subprocess.run(
-                [
-                    chromium,
-                    *CHROMIUM_FLAGS,
-                    f"--user-data-dir={profile}",
-                    f"--screenshot={png}",
-                    url,
-                ],
-                capture_output=True,
-                text=True,
-                timeout=SCREENSHOT_TIMEOUT,
-            )
-        except subprocess.TimeoutExpired:
-            if attempt == SCREENSHOT_ATTEMPTS - 1:
+            devtools.open(url)
+            deadline = time.monotonic() + SCREENSHOT_DEADLINE
+            while True:
+                pixels = devtools.screenshot()
+                if _scene_problem(pixels) is None or time.monotonic() > deadline:
+                    return pixels
+                time.sleep(1.0)
+        except (TimeoutError, EOFError):
+            if attempt == CHROMIUM_ATTEMPTS - 1:
                 raise
-            continue
-        break
-    assert proc.returncode == 0 and png.exists(), proc.stderr[-2000:]
-    pixels = mpimg.imread(png)[..., :3]  # float RGB in [0, 1]
-    assert pixels.shape == (800, 1280, 3)
-    return pixels
+        finally:
+            devtools.close()
+    raise AssertionError("unreachable")
 
 
-def _assert_scene_drawn(pixels: np.ndarray) -> None:
-    assert pixels.std() > 0.05, "blank screenshot"
+def _scene_problem(pixels: np.ndarray) -> str | None:
+    """What the screenshot lacks of the scene, or None when it is drawn."""
+    if pixels.std() <= 0.05:
+        return "blank screenshot"
     r, g, b = pixels[..., 0], pixels[..., 1], pixels[..., 2]
     surface = (r > g + 0.12) & (b > g + 0.12)
     robot = (r > g + 0.3) & (r > b + 0.3)
-    assert surface.sum() >= MIN_SURFACE_PIXELS, f"surface pixels {surface.sum()}"
-    assert robot.sum() >= MIN_RED_PIXELS, f"red pixels {robot.sum()}"
+    if surface.sum() < MIN_SURFACE_PIXELS:
+        return f"surface pixels {surface.sum()}"
+    if robot.sum() < MIN_RED_PIXELS:
+        return f"red pixels {robot.sum()}"
+    return None
+
+
+def _assert_scene_drawn(pixels: np.ndarray) -> None:
+    # The page's viewport: the 1280 x 800 window less Chromium's frame.
+    assert pixels.shape[1] == 1280 and pixels.shape[0] > 600, pixels.shape
+    problem = _scene_problem(pixels)
+    assert problem is None, problem
 
 
 def _commands(html: str) -> list[bytes]:
@@ -190,11 +196,10 @@ class DevTools:
     def __init__(self, chromium: str, profile):
         to_chromium, commands = os.pipe()
         replies, from_chromium = os.pipe()
-        flags = [f for f in CHROMIUM_FLAGS if not f.startswith("--virtual-time")]
         command = shlex.join(
             [
                 chromium,
-                *flags,
+                *CHROMIUM_FLAGS,
                 "--remote-debugging-pipe",
                 f"--user-data-dir={profile}",
                 "about:blank",
@@ -338,14 +343,14 @@ def test_chromium_presses_stop_in_the_live_page(chromium, tmp_path):
             assert process.poll() is None, process.communicate()
             assert time.monotonic() < deadline
             time.sleep(0.2)
-        for attempt in range(SCREENSHOT_ATTEMPTS):
+        for attempt in range(CHROMIUM_ATTEMPTS):
             devtools = DevTools(chromium, tmp_path / f"profile_stop_{attempt}")
             try:
                 devtools.open(url)
                 pixels = _press_stop(devtools, time.monotonic() + 90)
                 break
             except (TimeoutError, EOFError):
-                if attempt == SCREENSHOT_ATTEMPTS - 1:
+                if attempt == CHROMIUM_ATTEMPTS - 1:
                     raise
             finally:
                 devtools.close()
@@ -355,8 +360,6 @@ def test_chromium_presses_stop_in_the_live_page(chromium, tmp_path):
             process.kill()
     # The live page showed the scene: the variance-coloured surface and the
     # red robot.
-    # (The page's viewport: the 1280 x 800 window less Chromium's frame.)
-    assert pixels.shape[1] == 1280 and pixels.shape[0] > 600
     _assert_scene_drawn(pixels)
     assert process.returncode == 0, stderr
     assert "Done (stopped by user)" in stdout
