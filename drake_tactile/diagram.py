@@ -78,7 +78,9 @@ def _holds_missing_readings(scenario) -> bool:
     )
 
 
-def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
+def build_exploration_diagram(
+    scenario, meshcat=None, *, scene_dir=None, surface_history=True
+):
     """Builds the exploration diagram for a scenario; returns the Diagram.
 
     Args:
@@ -86,6 +88,10 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
       meshcat: a ``pydrake.geometry.Meshcat`` to visualize in, or None.
       scene_dir: where the object's generated mesh and SDFormat go
         (a fresh temporary directory when None).
+      surface_history: keep every learned surface in Meshcat, hidden once
+        replaced, so that a recording replays the surface growing (what
+        ``drake-tactile explore`` records); False replaces the surface in
+        place, for a live view whose memory must not grow with time.
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
@@ -231,6 +237,7 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     connect(
         reading.GetOutputPort("contact_point"), strategy.GetInputPort("contact_point")
     )
+    connect(sensor.GetOutputPort("tip_position"), strategy.GetInputPort("tip_position"))
     connect(plant.get_state_output_port(), task_space.GetInputPort("robot_state"))
     connect(estimator.GetOutputPort("gp_model"), task_space.GetInputPort("gp_model"))
     connect(
@@ -278,7 +285,14 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     if meshcat is not None:
         from drake_tactile.systems.visualizer import add_visualization
 
-        add_visualization(builder, scene_graph, meshcat, scenario, spec)
+        add_visualization(
+            builder,
+            scene_graph,
+            meshcat,
+            scenario,
+            spec,
+            surface_history=surface_history,
+        )
 
     diagram = builder.Build()
     diagram.set_name("drake_tactile_exploration")

@@ -161,6 +161,14 @@ class StrategyConfig:
     desired_normals: list[list[float]] = dc.field(default_factory=list)
     # A goal normal counts as found when a exceeds this for `converged_time`.
     converged_value: float = 0.95
+    # Which normal n enters (30) while in contact: "gp", the GP normal n_F
+    # (the paper), or "contact", the measured one, the tip centre minus the
+    # contact point; greedy then steps along the tangential part of n_d
+    # (strategies.normal_servo_direction; docs/decisions.md).
+    normal_feedback: str = "gp"
+    # With "contact": inside this angle to n_d the greedy step shrinks with
+    # sin(angle) (full length outside), so the tip settles on the goal [deg].
+    servo_slowdown_deg: float = 10.0
     # [s]
     converged_time: float = 1.0
     # Range restriction (31)-(32): no exploration below this height [m]; None = off.
@@ -587,6 +595,17 @@ def validate_scenario(s: Scenario) -> None:
         ("stop.max_sim_time", s.stop.max_sim_time),
     ]:
         _positive(value, what)
+    _check(
+        isinstance(s.strategy.servo_slowdown_deg, (int, float))
+        and 0.0 < s.strategy.servo_slowdown_deg <= 90.0,
+        "strategy.servo_slowdown_deg must be in (0, 90], got "
+        f"{s.strategy.servo_slowdown_deg}",
+    )
+    _check(
+        s.strategy.normal_feedback in ("gp", "contact"),
+        "strategy.normal_feedback must be 'gp' or 'contact', got "
+        f"{s.strategy.normal_feedback!r}",
+    )
     if s.strategy.acquisition == "normal_finding":
         _check(
             len(s.strategy.desired_normals) > 0,

@@ -35,6 +35,7 @@ __all__ = [
     "greedy_direction",
     "mesh_edges",
     "mesh_graph_weights",
+    "normal_servo_direction",
     "point_at_arc_length",
     "positive_weights",
     "receding_horizon",
@@ -157,6 +158,63 @@ def greedy_direction(
         if cosine < float(reversal_cosine):
             return prev_projected
     return d
+
+
+def normal_servo_direction(
+    measured_normal,
+    desired_normal,
+    alpha: float,
+    *,
+    full_speed_sine: float = 0.17365,
+) -> np.ndarray:
+    """Greedy normal finding (28)/(30) on the measured contact normal.
+
+    With the measured outward normal n_m in place of the GP normal n_F in
+    (30), a = <u, n_m> for u = n_d / |n_d|. On a convex surface the
+    normal turns toward the direction of motion, so the tangent direction
+    that raises a fastest is the tangential part of u,
+    t = (I - n_m n_m^T) u (the curvature of (30)'s gradient, H / |g|, is a
+    positive multiple of the identity on a sphere; the paper's greedy normal
+    finding assumes convexity too, section VI). The step is
+
+        d = alpha min(1, |t| / s0) t / |t|,   |t| = sin(angle(n_m, n_d)),
+
+    full length alpha while the normal is more than asin(s0) from n_d
+    (s0 = ``full_speed_sine``, 0.17365: 10 degrees) and shrinking linearly
+    with sin(angle) inside, so the tip settles on the goal instead of
+    sliding through it. At n_m = n_d it is zero; at n_m = -n_d (t = 0, the
+    goal on the far side) it is alpha times the first tangent of
+    :func:`tangent_basis`. A zero measured normal gives a zero step.
+
+    Args:
+        measured_normal: (3,) n_m (any length), e.g. the tip centre minus
+            the contact point.
+        desired_normal: (3,) n_d (any nonzero length).
+        alpha: step length [m], > 0.
+        full_speed_sine: s0 in (0, 1].
+
+    Returns:
+        (3,) the direction d, on the tangent plane of n_m.
+    """
+    alpha = float(alpha)
+    if not np.isfinite(alpha) or alpha <= 0.0:
+        raise ValueError(f"alpha must be finite and > 0, got {alpha}")
+    s0 = float(full_speed_sine)
+    if not (np.isfinite(s0) and 0.0 < s0 <= 1.0):
+        raise ValueError(f"full_speed_sine must be in (0, 1], got {s0}")
+    u = _unit_normal(desired_normal)
+    if u is None:
+        raise ValueError("desired_normal must be finite and nonzero")
+    n = _unit_normal(measured_normal)
+    if n is None:
+        return np.zeros(3)
+    t = _project(n, u)
+    sine = float(np.linalg.norm(t))
+    if sine <= 1e-12:
+        if float(n @ u) > 0.0:
+            return np.zeros(3)
+        return alpha * tangent_basis(n)[0]
+    return alpha * min(1.0, sine / s0) * t / sine
 
 
 class GreedyStrategy:

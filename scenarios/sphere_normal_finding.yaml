@@ -17,7 +17,12 @@ strategy:
   kind: greedy
   acquisition: normal_finding
   desired_normals: [[1.0, -1.0, 0.0], [0.0, -1.0, 1.0]]
-  # cos(10 deg): a goal counts as found once the GP normal is within 10 deg
+  # In contact, (30) reads the measured normal (the tip centre minus the
+  # contact point), not the GP's: with the GP's, the goals were declared
+  # where the true normal was 13-28 deg off n_d (sweeps/
+  # normal_finding_cylinder.yaml; docs/results.md). "gp" is the paper's.
+  normal_feedback: contact
+  # cos(10 deg): a goal counts as found once that normal is within 10 deg
   # of n_d for a second.
   converged_value: 0.985
   converged_time: 1.0

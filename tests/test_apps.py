@@ -420,6 +420,7 @@ DOCUMENTED_SCENARIOS = {
     "sphere_normal_finding",
     "pr2_bowl_greedy",
     "pr2_bowl_normal_finding",
+    "pr2_pot_normal_finding",
 }
 
 

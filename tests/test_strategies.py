@@ -19,6 +19,7 @@ from drake_tactile.strategies import (
     greedy_direction,
     mesh_edges,
     mesh_graph_weights,
+    normal_servo_direction,
     point_at_arc_length,
     positive_weights,
     receding_horizon,
@@ -520,3 +521,81 @@ def test_global_strategy_on_gp_mesh(sphere_gp_and_mesh):
     assert arc_lengths(cut)[-1] == pytest.approx(0.03)
     d = direction_along_path(details.path, x0, 0.02)
     assert 0.0 < np.linalg.norm(d) <= 0.02 + 1e-12  # x0 is the path's start
+
+
+# ---------------------------------------------------------------------------
+# normal_servo_direction: greedy normal finding on the measured normal
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+@pytest.mark.parametrize("angle_deg", [3.0, 9.0, 10.0, 20.0, 60.0, 120.0, 179.0])
+def test_normal_servo_steps_along_the_tangential_part_of_the_goal(angle_deg):
+    """d = alpha min(1, sin(theta) / s0) t / |t| with t = (I - n n^T) u: on
+    the tangent plane of n, in the plane of n and n_d, toward n_d; full
+    length beyond asin(0.17365) (10 deg), shorter linearly in sin(theta)
+    inside it."""
+    theta = np.radians(angle_deg)
+    n = _unit([0.3, -0.2, 0.9])
+    t1, t2 = tangent_basis(n)
+    w = _unit(0.6 * t1 + 0.8 * t2)
+    u = np.cos(theta) * n + np.sin(theta) * w  # n_d at angle theta from n
+    alpha = 0.04
+    d = normal_servo_direction(n, 2.5 * u, alpha)
+    assert abs(d @ n) < 1e-15
+    np.testing.assert_allclose(
+        d, alpha * min(1.0, np.sin(theta) / 0.17365) * w, rtol=1e-12, atol=1e-15
+    )
+
+
+def test_normal_servo_at_and_opposite_the_goal_and_bad_input():
+    n = _unit([0.0, -1.0, 1.0])
+    np.testing.assert_array_equal(normal_servo_direction(n, 3 * n, 0.04), 0.0)
+    # The goal on the far side: any tangent, at full length.
+    d = normal_servo_direction(n, -n, 0.04)
+    np.testing.assert_allclose(d, 0.04 * tangent_basis(n)[0], rtol=1e-15)
+    np.testing.assert_array_equal(normal_servo_direction(np.zeros(3), n, 0.04), 0)
+    with pytest.raises(ValueError, match="desired_normal"):
+        normal_servo_direction(n, np.zeros(3), 0.04)
+    with pytest.raises(ValueError, match="alpha"):
+        normal_servo_direction(n, n, 0.0)
+    with pytest.raises(ValueError, match="full_speed_sine"):
+        normal_servo_direction(n, n, 0.04, full_speed_sine=0.0)
+
+
+@pytest.mark.parametrize("radii", [(0.15, 0.15, 0.15), (0.2, 0.15, 0.1)])
+def test_normal_servo_slides_to_the_goal_along_a_short_path(radii):
+    """Stepped on a convex surface (an ellipsoid, the step projected back
+    onto it), the servo ends where the true normal is n_d, along a path
+    close to the shortest one (the great-circle arc on the sphere: within
+    2 %)."""
+    a = np.asarray(radii)
+
+    def project(p):  # radial projection onto x^T diag(1/a^2) x = 1
+        return p / np.sqrt(np.sum((p / a) ** 2))
+
+    def normal(p):
+        return _unit(p / a**2)
+
+    x = project(np.array([0.0, -1.0, 0.05]))
+    goal = _unit([1.0, -1.0, 0.5])
+    travel, path = 0.0, [x]
+    for _ in range(2000):
+        d = normal_servo_direction(normal(x), goal, 0.004)
+        if np.linalg.norm(d) < 1e-6:
+            break
+        x_new = project(x + d)
+        travel += np.linalg.norm(x_new - x)
+        x = x_new
+        path.append(x)
+    assert np.degrees(np.arccos(normal(x) @ goal)) < 0.1
+    start, end = path[0], path[-1]
+    if len(set(radii)) == 1:  # the shortest path is the great-circle arc
+        arc = radii[0] * np.arccos(_unit(start) @ _unit(end))
+        assert travel < 1.02 * arc
+    # No geodesic at hand on the ellipsoid: against the chord (on the
+    # sphere the arc is 1.03x the chord here; the servo gives 1.03x on both).
+    assert travel < 1.05 * np.linalg.norm(end - start)

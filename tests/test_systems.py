@@ -23,7 +23,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
-from drake_tactile.acquisition import VarianceAcquisition
+from drake_tactile.acquisition import NormalFindingAcquisition, VarianceAcquisition
 from drake_tactile.control.limit_force import LimitForceConfig
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.objects import make_object
@@ -39,6 +39,8 @@ from drake_tactile.scenario import (
 from drake_tactile.scene import add_scene
 from drake_tactile.strategies import (
     greedy_direction,
+    normal_servo_direction,
+    tangent_basis,
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
@@ -462,7 +464,9 @@ _SPHERE_WORKSPACE = np.array([[-0.2, -0.2, -0.2], [0.2, 0.2, 0.2]])
 _EQUATOR = np.array([0.1 * math.cos(0.3), 0.1 * math.sin(0.3), 0.0])
 
 
-def strategy_sim(config: StrategyConfig, gp, x, has_surface=1.0, in_contact=1.0):
+def strategy_sim(
+    config: StrategyConfig, gp, x, has_surface=1.0, in_contact=1.0, tip=None
+):
     strategy = ExplorationStrategy(
         config=config, update_period=0.2, workspace=_SPHERE_WORKSPACE
     )
@@ -472,6 +476,8 @@ def strategy_sim(config: StrategyConfig, gp, x, has_surface=1.0, in_contact=1.0)
     strategy.GetInputPort("has_surface").FixValue(context, [has_surface])
     strategy.GetInputPort("in_contact").FixValue(context, [in_contact])
     strategy.GetInputPort("contact_point").FixValue(context, x)
+    if tip is not None:
+        strategy.GetInputPort("tip_position").FixValue(context, tip)
     return strategy, simulator, context
 
 
@@ -588,6 +594,65 @@ def test_normal_finding_needs_contact_and_holds_still_when_done():
     simulator.AdvanceTo(2.0 + 0.8 + 1e-6)
     assert strategy.GetOutputPort("goal_index").Eval(context)[0] == 1
     np.testing.assert_array_equal(strategy.GetOutputPort("direction").Eval(context), 0)
+
+
+@pytest.mark.parametrize("feedback", ["gp", "contact"])
+def test_normal_finding_on_the_measured_normal(feedback):
+    """normal_feedback "contact": in contact, (30) reads the measured normal
+    unit(tip - contact point), not the GP's, and greedy steps with
+    normal_servo_direction. The tip sits on a surface tilted 30 deg from the
+    GP normal and the goal is that surface's normal: found after 1 s on the
+    measured normal; never on the GP's (a = cos 30 < 0.95)."""
+    gp = hemisphere_gp()
+    x, r, alpha = _EQUATOR, 0.03, 0.04
+    n_gp = gp.normal(x)[0]
+    t1, _ = tangent_basis(n_gp)
+    n_m = math.cos(math.radians(30)) * n_gp + math.sin(math.radians(30)) * t1
+    w = tangent_basis(n_m)[0]
+    goal_far = math.cos(math.radians(40)) * n_m + math.sin(math.radians(40)) * w
+    config = normal_finding_config([n_m, goal_far], normal_feedback=feedback)
+    config.alpha = alpha
+    strategy, simulator, context = strategy_sim(config, gp, x, tip=x + r * n_m)
+
+    def out(name):
+        return np.array(strategy.GetOutputPort(name).Eval(context))
+
+    simulator.AdvanceTo(0.1)
+    if feedback == "gp":
+        np.testing.assert_allclose(out("acquisition_value")[0], n_gp @ n_m, 1e-12)
+        simulator.AdvanceTo(3.0)
+        assert out("goal_index")[0] == 0
+        return
+    np.testing.assert_allclose(out("acquisition_value")[0], 1.0, atol=1e-12)
+    np.testing.assert_array_equal(out("direction"), 0.0)  # at the goal: hold
+    simulator.AdvanceTo(0.8 + 1e-6)
+    assert out("goal_index")[0] == 1
+    # The second goal, 40 deg away: a = cos 40 and the servo's full step.
+    simulator.AdvanceTo(1.1)
+    u = goal_far / np.linalg.norm(goal_far)
+    np.testing.assert_allclose(
+        out("acquisition_value")[0], math.cos(math.radians(40)), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        out("direction"), normal_servo_direction(n_m, u, alpha), atol=1e-15
+    )
+    assert np.linalg.norm(out("direction")) == pytest.approx(alpha)
+    # Out of contact the GP's step (28) again, as with feedback "gp".
+    servo_step = out("direction")
+    strategy.GetInputPort("in_contact").FixValue(context, [0.0])
+    simulator.AdvanceTo(1.3)
+    acquisition = NormalFindingAcquisition(goal_far)
+    value, gradient = acquisition.value_and_gradient(gp, x)
+    np.testing.assert_allclose(out("acquisition_value")[0], value[0], rtol=1e-12)
+    expected = greedy_direction(
+        n_gp,
+        gradient[0],
+        alpha,
+        servo_step,
+        reversal_cosine=None if value[0] >= 0.5 else -0.5,
+    )
+    np.testing.assert_allclose(out("direction"), expected, atol=1e-12)
+    assert not np.allclose(expected, servo_step, atol=1e-3)
 
 
 def test_normal_finding_keeps_holding_still_after_the_last_goal():
@@ -1408,6 +1473,36 @@ def test_surface_visualizer_draws_into_meshcat(meshcat):
     # Seven publishes (0, 0.1, ..., 0.6): one path chunk of five segments.
     assert meshcat.HasPath(f"{PREFIX}/path/00000")
     assert not meshcat.HasPath(f"{PREFIX}/path/00001")
+
+
+def test_surface_visualizer_without_history_replaces_the_surface_in_place():
+    """surface_history=False (a live view, no recording): each new surface
+    replaces the one drawn before under one path, so Meshcat holds one
+    surface however long the run (with history, one per extraction)."""
+    meshcat = Meshcat()
+    gp = hemisphere_gp()
+    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.02)
+    visualizer = SurfaceVisualizer(meshcat=meshcat, surface_history=False)
+    simulator = Simulator(visualizer)
+    context = simulator.get_mutable_context()
+    for name, value in [
+        ("tip_position", _TIP),
+        ("contact_point", _EQUATOR),
+        ("surface_normal", [1.0, 0.0, 0.0]),
+        ("direction", [0.0, 0.0, -0.04]),
+        ("surface_version", [0.0]),
+    ]:
+        visualizer.GetInputPort(name).FixValue(context, value)
+    visualizer.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
+    visualizer.GetInputPort("surface_mesh").FixValue(context, AbstractValue.Make(mesh))
+    simulator.Initialize()
+    assert not meshcat.HasPath(f"{PREFIX}/surface/current")
+    for version in (1.0, 2.0, 3.0):
+        visualizer.GetInputPort("surface_version").FixValue(context, [version])
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.15)
+        assert meshcat.HasPath(f"{PREFIX}/surface/current")
+        assert not meshcat.HasPath(f"{PREFIX}/surface/0000")
+    assert visualizer.variance_max == pytest.approx(float(np.max(mesh.variance)))
 
 
 @pytest.mark.parametrize("beta", [0.0, 0.5, 1.0])

@@ -16,6 +16,7 @@ from drake_tactile.strategies import (
     GlobalStrategy,
     direction_along_path,
     greedy_direction,
+    normal_servo_direction,
 )
 from drake_tactile.surface import extract_surface
 
@@ -54,7 +55,12 @@ class ExplorationStrategy(LeafSystem):
     in order: a goal counts as found once a > ``converged_value`` for
     ``converged_time``; then the next one becomes active. ``goal_index`` is
     the active goal (equal to the number of goals once all are found) and
-    ``acquisition_value`` the acquisition at the contact point.
+    ``acquisition_value`` the acquisition at the contact point. With
+    ``normal_feedback: contact`` the normal in (30) is, while in contact,
+    the measured one, ``tip_position - contact_point`` (the tip is a
+    sphere), so a goal is declared where the touched surface has n_d; the
+    greedy step is then :func:`normal_servo_direction`. Out of contact, and
+    for the global strategy's path, the GP normal is used as before.
 
     .. pydrake_system::
 
@@ -64,6 +70,7 @@ class ExplorationStrategy(LeafSystem):
         - has_surface
         - in_contact
         - contact_point
+        - tip_position
         output_ports:
         - direction
         - acquisition_value
@@ -75,6 +82,7 @@ class ExplorationStrategy(LeafSystem):
         self._config = config
         self._workspace = np.asarray(workspace, dtype=float).reshape(2, 3)
         goals = [np.asarray(n, float) for n in config.desired_normals]
+        self._goal_units = [n / np.linalg.norm(n) for n in goals]
         if config.acquisition == "normal_finding":
             self._acquisitions = [make_acquisition(config, n) for n in goals]
         else:
@@ -85,6 +93,8 @@ class ExplorationStrategy(LeafSystem):
         self._has_surface = self.DeclareVectorInputPort("has_surface", 1)
         self._in_contact = self.DeclareVectorInputPort("in_contact", 1)
         self._contact_point = self.DeclareVectorInputPort("contact_point", 3)
+        # Read only with normal_feedback "contact".
+        self._tip_position = self.DeclareVectorInputPort("tip_position", 3)
 
         # [d (3), acquisition value, goal index, time above threshold]
         self._state = self.DeclareDiscreteState(6)
@@ -144,6 +154,14 @@ class ExplorationStrategy(LeafSystem):
             s[:3] = 0.0  # all goals found: hold still on the last one
             state.get_mutable_discrete_state(self._state).set_value(s)
             return EventStatus.Succeeded()
+        in_contact = finding and self._in_contact.Eval(context)[0] > 0.5
+        measured = None
+        if finding and in_contact and self._config.normal_feedback == "contact":
+            m = self._tip_position.Eval(context) - x
+            if np.linalg.norm(m) > 1e-9:
+                measured = m / np.linalg.norm(m)
+                goal_unit = self._goal_units[min(goal, self.num_goals - 1)]
+                s[3] = float(measured @ goal_unit)
         # The greedy step (28); for the global strategy it is the fallback.
         # The reversal guard keeps the search from shuttling on a wobbling GP
         # normal. Normal finding drops it near its goal (a >= 0.5): at the
@@ -152,15 +170,22 @@ class ExplorationStrategy(LeafSystem):
         previous = s[:3] if np.any(s[:3]) else None
         normal = gp.normal(x)[0]
         near_goal = finding and s[3] >= NORMAL_FINDING_FREE_TURN
-        s[:3] = greedy_direction(
-            normal,
-            gradient[0],
-            self._config.alpha,
-            previous,
-            reversal_cosine=None if near_goal else -0.5,
-        )
+        if measured is not None and self._config.kind == "greedy":
+            s[:3] = normal_servo_direction(
+                measured,
+                goal_unit,
+                self._config.alpha,
+                full_speed_sine=np.sin(np.radians(self._config.servo_slowdown_deg)),
+            )
+        else:
+            s[:3] = greedy_direction(
+                normal,
+                gradient[0],
+                self._config.alpha,
+                previous,
+                reversal_cosine=None if near_goal else -0.5,
+            )
         if finding:
-            in_contact = self._in_contact.Eval(context)[0] > 0.5
             if in_contact and s[3] > self._config.converged_value:
                 s[5] += self._update_period
             else:
