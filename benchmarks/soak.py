@@ -5,8 +5,11 @@
 
 Runs one scenario's diagram (no travel budget) for ``--sim-minutes`` of
 simulated time and, every ``--every`` simulated seconds, prints the number
-of GP points n, the process's resident memory, the bytes the GP's buffers
-hold (its packed Cholesky factor is O(n^2)), the memory outside them, the
+of GP points n, the process's resident memory, the bytes of the GP's
+buffers that hold data (its packed Cholesky factors and the cached square
+ones are O(n^2); `written_nbytes`: the buffers' unwritten capacity is not
+resident, so counting it hid a growth, docs/performance.md), the memory
+outside them, the
 wall time per simulated second of the last interval, and the wall time of
 one GP update (a point added to a copy of the current model, O(n^2)).
 
@@ -104,7 +107,8 @@ def main(argv=None) -> None:
         now = time.perf_counter()
         gp = gp_port.Eval(context)
         rss = resident_mb()
-        gp_mb = gp.nbytes / 2**20
+        # The GP's written storage: what of its buffers is resident.
+        gp_mb = gp.written_nbytes / 2**20
         row = (
             t,
             gp.num_points,
@@ -131,7 +135,7 @@ def main(argv=None) -> None:
     cost_ratio = end[6] / mid[6] if mid[6] else float("nan")
     print(
         f"memory outside the GP, second half: {mid[4]:.1f} -> {end[4]:.1f} MB "
-        f"({per_min:+.2f} MB per simulated minute); GP buffers {end[3]:.1f} MB "
+        f"({per_min:+.2f} MB per simulated minute); GP data {end[3]:.1f} MB "
         f"at n = {end[1]}"
     )
     print(

@@ -78,9 +78,7 @@ def _holds_missing_readings(scenario) -> bool:
     )
 
 
-def build_exploration_diagram(
-    scenario, meshcat=None, *, scene_dir=None, surface_history=True
-):
+def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     """Builds the exploration diagram for a scenario; returns the Diagram.
 
     Args:
@@ -88,10 +86,6 @@ def build_exploration_diagram(
       meshcat: a ``pydrake.geometry.Meshcat`` to visualize in, or None.
       scene_dir: where the object's generated mesh and SDFormat go
         (a fresh temporary directory when None).
-      surface_history: keep every learned surface in Meshcat, hidden once
-        replaced, so that a recording replays the surface growing (what
-        ``drake-tactile explore`` records); False replaces the surface in
-        place, for a live view whose memory must not grow with time.
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
@@ -285,14 +279,7 @@ def build_exploration_diagram(
     if meshcat is not None:
         from drake_tactile.systems.visualizer import add_visualization
 
-        add_visualization(
-            builder,
-            scene_graph,
-            meshcat,
-            scenario,
-            spec,
-            surface_history=surface_history,
-        )
+        add_visualization(builder, scene_graph, meshcat, scenario, spec)
 
     diagram = builder.Build()
     diagram.set_name("drake_tactile_exploration")

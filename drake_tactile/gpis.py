@@ -386,6 +386,25 @@ class GPImplicitSurface:
                 arrays.append(square)
         return sum(a.nbytes for a in arrays)
 
+    @property
+    def written_nbytes(self) -> int:
+        """Bytes of :attr:`nbytes` that hold this model's data: the first
+        n(n+1)/2 entries of the packed factors, the first n rows of the
+        row buffers and the cached square factors. The rest of the capacity
+        is allocated but not yet written, so the OS has not made it resident
+        (what a memory reading should be compared with)."""
+        b = self._buf
+        if b is None:
+            return 0
+        n = self._n
+        total = _packed_offset(n) * (b.packed.itemsize + b.packed32.itemsize)
+        total += sum(a[:n].nbytes for a in (b.points, b.values, b.aug, b.z))
+        total += self._b.nbytes
+        for square in (self._square, self._square32):
+            if square is not None:
+                total += square.nbytes
+        return int(total)
+
     def condition_number(self) -> float:
         """The 2-norm condition number of K + sigma^2 I (eq. 3's matrix):
         (largest / smallest singular value of its Cholesky factor)^2; 1.0

@@ -356,6 +356,12 @@ def test_condition_number_and_bytes_against_a_dense_matrix(gp, data):
     gp.variance(X[:2])
     assert gp.nbytes >= before + 8 * n * n
     assert GPImplicitSurface().nbytes == 0
+    assert GPImplicitSurface().written_nbytes == 0
+    # Written: the packed factors' n(n+1)/2 entries (float64 and float32),
+    # n rows of 3 + 1 + 5 + 1 doubles, b (n) and the cached (n, n) squares.
+    squares = sum(sq.nbytes for sq in (gp._square, gp._square32) if sq is not None)
+    assert gp.written_nbytes == (12 * (n * (n + 1) // 2) + 8 * 11 * n + squares)
+    assert gp.written_nbytes <= gp.nbytes
     K = dense_kernel(X, X) + NOISE**2 * np.eye(len(X))
     assert gp.condition_number() == pytest.approx(np.linalg.cond(K), rel=1e-8)
     assert GPImplicitSurface().condition_number() == 1.0

@@ -1475,36 +1475,6 @@ def test_surface_visualizer_draws_into_meshcat(meshcat):
     assert not meshcat.HasPath(f"{PREFIX}/path/00001")
 
 
-def test_surface_visualizer_without_history_replaces_the_surface_in_place():
-    """surface_history=False (a live view, no recording): each new surface
-    replaces the one drawn before under one path, so Meshcat holds one
-    surface however long the run (with history, one per extraction)."""
-    meshcat = Meshcat()
-    gp = hemisphere_gp()
-    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.02)
-    visualizer = SurfaceVisualizer(meshcat=meshcat, surface_history=False)
-    simulator = Simulator(visualizer)
-    context = simulator.get_mutable_context()
-    for name, value in [
-        ("tip_position", _TIP),
-        ("contact_point", _EQUATOR),
-        ("surface_normal", [1.0, 0.0, 0.0]),
-        ("direction", [0.0, 0.0, -0.04]),
-        ("surface_version", [0.0]),
-    ]:
-        visualizer.GetInputPort(name).FixValue(context, value)
-    visualizer.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
-    visualizer.GetInputPort("surface_mesh").FixValue(context, AbstractValue.Make(mesh))
-    simulator.Initialize()
-    assert not meshcat.HasPath(f"{PREFIX}/surface/current")
-    for version in (1.0, 2.0, 3.0):
-        visualizer.GetInputPort("surface_version").FixValue(context, [version])
-        simulator.AdvanceTo(simulator.get_context().get_time() + 0.15)
-        assert meshcat.HasPath(f"{PREFIX}/surface/current")
-        assert not meshcat.HasPath(f"{PREFIX}/surface/0000")
-    assert visualizer.variance_max == pytest.approx(float(np.max(mesh.variance)))
-
-
 @pytest.mark.parametrize("beta", [0.0, 0.5, 1.0])
 def test_task_space_blends_the_measured_contact_normal(beta):
     """measured_normal_weight mixes the contact force direction into n_F."""

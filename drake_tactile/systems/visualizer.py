@@ -222,10 +222,7 @@ class SurfaceVisualizer(LeafSystem):
     """Draws the exploration in Meshcat, live and into the recording.
 
     - the learned surface coloured by variance (red high, blue low), one
-      Meshcat object per extraction, shown only from its extraction time on
-      (with ``surface_history=False`` one object, replaced in place: the
-      live view then holds one surface, not one per extraction, ~0.1 MB
-      each; a recording would show only the last);
+      Meshcat object per extraction, shown only from its extraction time on;
     - the travelled path of the tip and the tactile points (on-surface dark,
       free-space light), drawn in chunks that appear over time;
     - arrows at the contact point for the GP normal (red), the variance
@@ -261,11 +258,9 @@ class SurfaceVisualizer(LeafSystem):
         chunk: int = 20,
         legend: LegendFrame | None = None,
         prior_variance: float = 5.0,
-        surface_history: bool = True,
     ):
         super().__init__()
         self._meshcat = meshcat
-        self._surface_history = bool(surface_history)
         self._chunk = chunk
         self._legend = legend
         self._prior_variance = float(prior_variance)
@@ -345,15 +340,6 @@ class SurfaceVisualizer(LeafSystem):
             mesh.variance if mesh.variance is not None else np.zeros(len(mesh.vertices))
         )
         self._mark_variance_max(float(np.max(variance)), t)
-        if not self._surface_history:
-            self._meshcat.SetTriangleColorMesh(
-                f"{PREFIX}/surface/current",
-                np.asfortranarray(mesh.vertices.T, dtype=float),
-                np.asfortranarray(mesh.faces.T, dtype=np.int32),
-                np.asfortranarray(variance_colors(variance, prior)),
-            )
-            self._surface_count += 1
-            return
         path = f"{PREFIX}/surface/{self._surface_count:04d}"
         previous = (
             f"{PREFIX}/surface/{self._surface_count - 1:04d}"
@@ -432,11 +418,8 @@ class SurfaceVisualizer(LeafSystem):
             self._meshcat.SetProperty(path, "visible", visible, time_in_recording=t)
 
 
-def add_visualization(
-    builder, scene_graph, meshcat, scenario, spec, *, surface_history=True
-) -> None:
-    """Adds Drake's MeshcatVisualizer and the SurfaceVisualizer to a builder
-    (``surface_history``: see :class:`SurfaceVisualizer`).
+def add_visualization(builder, scene_graph, meshcat, scenario, spec) -> None:
+    """Adds Drake's MeshcatVisualizer and the SurfaceVisualizer to a builder.
 
     Only Meshcat is used: no LCM publishers (which would send UDP multicast).
     """
@@ -462,7 +445,6 @@ def add_visualization(
             meshcat=meshcat,
             legend=legend_frame(lower, upper, *camera_pose(scenario)),
             prior_variance=1.0 / scenario.gp.length_scale,
-            surface_history=surface_history,
         ),
     )
     estimator = builder.GetSubsystemByName("gp_estimator")
