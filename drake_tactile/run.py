@@ -636,7 +636,9 @@ def _normal_goals(scenario, obj, marks, total_travel) -> list[dict]:
     path is measured on the true surface between those contact points;
     ``angle_error_deg`` is the angle between n_d and the true surface normal
     at the goal point, ``estimated_angle_deg`` the angle between n_d and the
-    GP normal there when the goal was declared (arccos of the acquisition).
+    normal the strategy read there when the goal was declared (arccos of the
+    acquisition): the GP normal, or with ``strategy.normal_feedback:
+    contact`` the measured one.
     """
     goals = []
     for k, n_d in enumerate(scenario.strategy.desired_normals):

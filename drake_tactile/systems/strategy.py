@@ -82,11 +82,13 @@ class ExplorationStrategy(LeafSystem):
         self._config = config
         self._workspace = np.asarray(workspace, dtype=float).reshape(2, 3)
         goals = [np.asarray(n, float) for n in config.desired_normals]
-        self._goal_units = [n / np.linalg.norm(n) for n in goals]
         if config.acquisition == "normal_finding":
+            # (Each NormalFindingAcquisition refuses a zero n_d.)
             self._acquisitions = [make_acquisition(config, n) for n in goals]
+            self._goal_units = [n / np.linalg.norm(n) for n in goals]
         else:
             self._acquisitions = [make_acquisition(config)]
+            self._goal_units = []
         self._gp_model = self.DeclareAbstractInputPort(
             "gp_model", AbstractValue.Make(object())
         )
