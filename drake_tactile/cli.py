@@ -117,9 +117,7 @@ def _explore(args) -> int:
             + ("" if resume.robot_state is not None else " (robot from its start)"),
             flush=True,
         )
-    record = run(
-        scenario, out, meshcat=meshcat, progress=not args.quiet, resume=resume
-    )
+    record = run(scenario, out, meshcat=meshcat, progress=not args.quiet, resume=resume)
     s = record["summary"]
 
     def fmt(value, spec, unit="", scale=1.0):
@@ -365,7 +363,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _raise_on_sigterm(signum, frame):
-    # A run catches this like Ctrl-C and writes what it has learned.
+    # A run catches this like Ctrl-C and writes what it has learned; should
+    # the exception be lost, the run raises it at its next tick.
+    from drake_tactile.run import request_stop
+
+    request_stop("SIGTERM")
     raise KeyboardInterrupt("SIGTERM")
 
 

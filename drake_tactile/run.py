@@ -262,6 +262,22 @@ def load_resume(out_dir: str | Path) -> tuple[Scenario, Resume]:
     )
 
 
+# A stop asked for by a signal handler (the CLI's SIGTERM, a sweep worker's
+# SIGINT / SIGTERM), with the KeyboardInterrupt message it raised. The
+# handler's own KeyboardInterrupt can be lost: Python runs a handler between
+# any two bytecodes, also inside a finalizer, whose exceptions are only
+# printed (seen once on a PR2 sweep, whose two workers went on simulating).
+# The loop raises it again at its next 5 Hz tick, in its own frame.
+_stop_request: str | None = None
+
+
+def request_stop(message: str = "") -> None:
+    """Asks the running :func:`run` to stop at its next GP tick as Ctrl-C
+    would (``message`` "SIGTERM": stop reason "terminated (SIGTERM)")."""
+    global _stop_request
+    _stop_request = message
+
+
 def run(
     scenario: Scenario,
     out_dir: str | Path,
@@ -347,9 +363,13 @@ def run(
             time_step=scenario.time_step,
         )
         nudges = [float(t) for t in times if t >= t0]
+    global _stop_request
+    _stop_request = None
     k = 0
     try:
         while True:
+            if _stop_request is not None:
+                raise KeyboardInterrupt(_stop_request)
             k += 1
             t_next = k * period + 0.5 * scenario.time_step
             if t0 + t_next > stop.max_sim_time + 1e-9:

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load_typed
 
-from drake_tactile.run import run, write_text_atomic
+from drake_tactile.run import request_stop, run, write_text_atomic
 from drake_tactile.scenario import (
     ObjectConfig,
     PlacementError,
@@ -533,7 +533,9 @@ def _stop_worker_run(signum, frame):
     if _worker_stopping or not _case_running:
         return  # between cases the pool's shutdown ends the worker
     _worker_stopping = True
-    raise KeyboardInterrupt("SIGTERM" if signum == signal.SIGTERM else "")
+    message = "SIGTERM" if signum == signal.SIGTERM else ""
+    request_stop(message)  # in case this KeyboardInterrupt is lost
+    raise KeyboardInterrupt(message)
 
 
 def _init_worker() -> None:

@@ -131,6 +131,46 @@ def test_a_failing_plot_stage_keeps_the_results(tmp_path):
     assert not list(out.glob("*.tmp*"))
 
 
+@pytest.mark.slow
+def test_a_stop_request_ends_the_run_at_its_next_tick(tmp_path):
+    """request_stop, which the signal handlers call beside raising
+    KeyboardInterrupt: if that exception is lost (raised inside a finalizer,
+    say), the loop still stops at its next 5 Hz tick, as a SIGTERM would,
+    writing what it learned. Here the request alone, from another thread
+    once the run has points, no exception."""
+    import threading
+
+    from drake_tactile.run import request_stop, run
+    from drake_tactile.scenario import load_scenario, override_scenario
+
+    scenario = override_scenario(load_scenario("sphere_greedy"), ["stop.max_travel=50"])
+    out = tmp_path / "run"
+
+    def stop_once_touched():
+        deadline = time.monotonic() + 240.0
+        while len(_log_rows(out)) < 12 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        request_stop("SIGTERM")
+
+    watcher = threading.Thread(target=stop_once_touched, daemon=True)
+    watcher.start()
+    with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
+        run(scenario, out, progress=False)
+    watcher.join(timeout=5.0)
+    summary = json.loads((out / "run.json").read_text())["summary"]
+    assert summary["stop_reason"] == "terminated (SIGTERM)"
+    assert summary["travel_m"] < 50.0
+    points = np.load(out / "data.npz")["points"]
+    assert len(points) == summary["n_points"] >= 12
+    # The next run starts without the old request.
+    again = run(
+        override_scenario(scenario, ["stop.max_travel=0.05"]),
+        tmp_path / "again",
+        progress=False,
+    )
+    assert again["summary"]["stop_reason"] == "travel budget"
+
+
 def _listening_addresses(port):
     """Local IPv4/IPv6 addresses listening on ``port`` (from /proc/net)."""
     found = []
