@@ -1,8 +1,8 @@
-# Two entry points: `make demo` and `make test`. The suite runs on two
-# processes (pytest-xdist, one file per process at a time), then the
-# headless-Chromium tests alone: Chromium renders in software and, beside a
-# busy second process, one screenshot took 160 s instead of 6. Each creates .venv with the
-# pinned dependencies on first use.
+# Two entry points: `make demo` and `make test`. Each creates .venv with the
+# pinned dependencies on first use. The suite runs on two processes
+# (pytest-xdist, one file per process at a time), then the headless-Chromium
+# tests alone: Chromium renders in software and, beside a busy second
+# process, one screenshot took 160 s instead of 6.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin

@@ -94,16 +94,27 @@ def _screenshot(chromium: str, url: str, tmp_path, name: str) -> np.ndarray:
     and on 2026-12-21 one of four 40 s attempts in a row, the machine
     otherwise idle), because the page never settles: Meshcat keeps drawing.
     """
+
+    def drawn(devtools):
+        deadline = time.monotonic() + SCREENSHOT_DEADLINE
+        while True:
+            pixels = devtools.screenshot()
+            if _scene_problem(pixels) is None or time.monotonic() > deadline:
+                return pixels
+            time.sleep(1.0)
+
+    return _in_chromium(chromium, url, tmp_path, name, drawn)
+
+
+def _in_chromium(chromium: str, url: str, tmp_path, name: str, action):
+    """``action(devtools)`` on ``url`` opened in a fresh headless Chromium;
+    a Chromium that hangs its DevTools pipe is replaced, up to
+    ``CHROMIUM_ATTEMPTS`` times. Returns what ``action`` returns."""
     for attempt in range(CHROMIUM_ATTEMPTS):
         devtools = DevTools(chromium, tmp_path / f"profile_{name}_{attempt}")
         try:
             devtools.open(url)
-            deadline = time.monotonic() + SCREENSHOT_DEADLINE
-            while True:
-                pixels = devtools.screenshot()
-                if _scene_problem(pixels) is None or time.monotonic() > deadline:
-                    return pixels
-                time.sleep(1.0)
+            return action(devtools)
         except (TimeoutError, EOFError):
             if attempt == CHROMIUM_ATTEMPTS - 1:
                 raise
@@ -343,17 +354,13 @@ def test_chromium_presses_stop_in_the_live_page(chromium, tmp_path):
             assert process.poll() is None, process.communicate()
             assert time.monotonic() < deadline
             time.sleep(0.2)
-        for attempt in range(CHROMIUM_ATTEMPTS):
-            devtools = DevTools(chromium, tmp_path / f"profile_stop_{attempt}")
-            try:
-                devtools.open(url)
-                pixels = _press_stop(devtools, time.monotonic() + 90)
-                break
-            except (TimeoutError, EOFError):
-                if attempt == CHROMIUM_ATTEMPTS - 1:
-                    raise
-            finally:
-                devtools.close()
+        pixels = _in_chromium(
+            chromium,
+            url,
+            tmp_path,
+            "stop",
+            lambda devtools: _press_stop(devtools, time.monotonic() + 90),
+        )
         stdout, stderr = process.communicate(timeout=180)
     finally:
         if process.poll() is None:

@@ -160,8 +160,9 @@ class ExplorationStrategy(LeafSystem):
         measured = None
         if finding and in_contact and self._config.normal_feedback == "contact":
             m = self._tip_position.Eval(context) - x
-            if np.linalg.norm(m) > 1e-9:
-                measured = m / np.linalg.norm(m)
+            length = float(np.linalg.norm(m))
+            if length > 1e-9:
+                measured = m / length
                 goal_unit = self._goal_units[min(goal, self.num_goals - 1)]
                 s[3] = float(measured @ goal_unit)
         # The greedy step (28); for the global strategy it is the fallback.
