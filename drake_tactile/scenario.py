@@ -124,6 +124,11 @@ class GpConfig:
     noise_std: float = 0.3
     # Prior mean m [-] ("most of space is empty").
     prior_mean: float = 1.0
+    # In contact, also add the tip centre with target 1 at each update: the
+    # inside of the tip is free space, and the pair tells the GP which side
+    # of the contact is outside (docs/decisions.md); False: the paper, one
+    # observation per update.
+    tip_free_space_in_contact: bool = False
     # Period of the data-collection / GP update loop [s] (the paper: 5 Hz).
     update_period: float = 0.2
     # Period of the (slower) surface extraction and metrics [s].

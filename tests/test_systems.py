@@ -444,6 +444,54 @@ def test_estimator_model_output_is_a_snapshot():
     assert not np.allclose(late.mean(Q), early_mean)
 
 
+def test_estimator_adds_the_tip_centre_beside_each_contact_when_asked():
+    config = GpConfig(tip_free_space_in_contact=True, **_SMALL_WORKSPACE)
+    estimator, simulator, context = estimator_sim(config)
+    contact, tip, free = [0.1, 0.0, 0.0], [0.13, 0.0, 0.0], [0.0, 0.0, 0.19]
+    fix_reading(estimator, context, 1, contact, tip)
+    simulator.AdvanceTo(0.1)  # the tick at 0: contact point, then tip centre
+    fix_reading(estimator, context, 0, contact, free)
+    simulator.AdvanceTo(0.3)  # the tick at 0.2: out of contact, the tip alone
+    gp = estimator.GetOutputPort("gp_model").Eval(context)
+    np.testing.assert_array_equal(gp.points, [contact, tip, free])
+    np.testing.assert_array_equal(gp.values, [0.0, 1.0, 1.0])
+    assert estimator.GetOutputPort("num_points").Eval(context)[0] == 3
+
+
+def test_tip_centres_beside_contacts_tell_the_gp_the_inside_from_the_outside():
+    """A band of contacts round a wall (the ball circling a bowl, 3 cm
+    ball): from the contacts alone the GP mean stays near 0 inside the ring
+    and 30 cm above it (no side is told, so a zero level wanders there);
+    with each contact's tip centre at target 1 the ring's inside reads
+    clearly inside and the space above clearly empty."""
+    angles = np.linspace(0.0, 2.0 * math.pi, 60, endpoint=False)
+    outward = np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
+    readings = []
+    for z in (0.0, 0.02, 0.04):
+        for e in outward:
+            readings.append((0.12 * e + [0.0, 0.0, z], 0.15 * e + [0.0, 0.0, z]))
+    centre, above = np.zeros((1, 3)), np.array([[0.0, 0.0, 0.3]])
+    means = {}
+    for with_tips in (False, True):
+        config = GpConfig(
+            tip_free_space_in_contact=with_tips,
+            surface_period=1e6,
+            **_SMALL_WORKSPACE,
+        )
+        estimator, simulator, context = estimator_sim(config)
+        for k, (contact, tip) in enumerate(readings):
+            fix_reading(estimator, context, 1, contact, tip)
+            simulator.AdvanceTo(0.2 * k + 0.1)
+        gp = estimator.GetOutputPort("gp_model").Eval(context)
+        assert gp.num_points == len(readings) * (2 if with_tips else 1)
+        means[with_tips] = (gp.mean(centre)[0], gp.mean(above)[0])
+        # Either way the contacts lie on the zero level (within the noise).
+        contacts = np.array([c for c, _ in readings])
+        assert np.max(np.abs(gp.mean(contacts))) < 0.1
+    assert abs(means[False][0]) < 0.35 and abs(means[False][1]) < 0.5
+    assert means[True][0] < -1.0 and means[True][1] > 0.9
+
+
 @pytest.mark.parametrize("in_contact", [0, 1])
 def test_estimator_rejects_a_nan_observation(in_contact):
     estimator, simulator, context = estimator_sim(GpConfig())

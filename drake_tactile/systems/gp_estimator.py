@@ -19,7 +19,8 @@ class GpSurfaceEstimator(LeafSystem):
 
     Every ``update_period`` (the paper: 0.2 s) it adds the contact point with
     target 0 when ``in_contact`` is set, and otherwise the tip centre with
-    target 1 (free space). The model lives in abstract state as a cheap
+    target 1 (free space); with ``tip_free_space_in_contact`` a contact also
+    adds the tip centre with target 1. The model lives in abstract state as a cheap
     copy-on-write snapshot (see :meth:`GPImplicitSurface.copy`); readers of
     ``gp_model`` must never mutate it.
 
@@ -119,14 +120,19 @@ class GpSurfaceEstimator(LeafSystem):
         return context.get_abstract_state(self._surface).get_value()
 
     def _add_observation(self, context, state):
+        tip = self._tip_position.Eval(context)
         if self._in_contact.Eval(context)[0] > 0.5:
-            point, target = self._contact_point.Eval(context), ON_SURFACE
+            points, targets = [self._contact_point.Eval(context)], [ON_SURFACE]
+            if self._config.tip_free_space_in_contact:
+                points.append(tip)
+                targets.append(FREE_SPACE)
         else:
-            point, target = self._tip_position.Eval(context), FREE_SPACE
-        if not np.all(np.isfinite(point)):
-            raise ValueError(f"non-finite tactile observation {point}")
+            points, targets = [tip], [FREE_SPACE]
+        points = np.reshape(points, (-1, 3))
+        if not np.all(np.isfinite(points)):
+            raise ValueError(f"non-finite tactile observation {points.tolist()}")
         model = self._model_value(context).copy()
-        model.add(np.reshape(point, (1, 3)), np.array([target]))
+        model.add(points, np.array(targets))
         state.get_mutable_abstract_state(self._model).set_value(model)
         return EventStatus.Succeeded()
 
