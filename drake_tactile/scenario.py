@@ -242,8 +242,8 @@ class ControllerConfig:
     # IK / task-space controller period [s] (the paper: 100 Hz).
     period: float = 0.01
     # Options for exploring objects the scenario knows nothing about
-    # (issue 12; docs/controller.md section 7); all off in the shipped
-    # scenarios, which their tests pin; on in sweeps/robust_pr2_unseen.yaml.
+    # (issue 12; docs/controller.md section 7); off by default (the
+    # cylinder robot's set), on in the PR2's scenarios.
     # After lift-off, the measured normal of the blend (measured_normal_weight)
     # continues as the direction from the last contact point to the tip, so
     # the push heads back to where the object was felt (tasks.

@@ -1,6 +1,9 @@
 # The paper's PR2 experiment (section VII-B.1, Figs. 1 and 4): greedy
 # exploration of a 30 cm x 9 cm salad bowl on a table with a red ball end
 # effector, variance acquisition (9) with the range restriction (31)-(32).
+# The robot's settings are the PR2's one set for objects it has not seen
+# (sweeps/robust_pr2.yaml runs them on other bowls, a box and a pot); the
+# bowl is the paper's, the one thing here the robot does not know.
 name: pr2_bowl_greedy
 seed: 0
 object:
@@ -13,24 +16,17 @@ robot:
   kind: pr2
   torso_height: 0.10
   base_position: [0.0, 0.0, 0.0]
-  # Beside the near side of the bowl, below the rim; the prior is "ahead" (+x).
-  # Measured (first 6 s): from 0.585 m the first greedy steps led down the
-  # flaring wall and squeezed the ball against the table (7.1 N at 1.4 s);
-  # from 0.59 m the ball stayed on the wall (largest force 3.5 N).
-  initial_tip_position: [0.36, -0.19, 0.59]
+  # What the robot knows before it touches (issue 12; docs/decisions.md,
+  # "Robustness on objects it has not seen"): the object is somewhere ahead
+  # (+x) on the table. The start is the near edge of the arm's comfortable
+  # reach pointing down (x 0.30; at 0.28 the elbow is inside its joint-limit
+  # band), the ball's lowest point at z_limit.
+  initial_tip_position: [0.30, -0.19, 0.59]
   approach_direction: [1.0, 0.0, 0.0]
-  # Workspace limit task: the ball centre stays above the lower wall band
-  # and below the rim top (0.61 m), as in pr2_bowl_normal_finding. Measured
-  # (3 m, wrist reading compensated for the ball's inertia, start at 0.585):
-  # with the upper limit 0.615 every 30-degree sector of the bowl was
-  # touched, U fell steadily from 1.8 to 0.065 and the Hausdorff distance
-  # above z_limit was 7.4 cm; with none the ball climbed over the rim into
-  # the bowl, a 60-degree sector was never touched and U rose and fell
-  # (0.04 -> 0.26 -> 0.06), Hausdorff 13.3 cm; with 0.62 it got over the
-  # rim too (12.7 cm); 0.61 squeezed it into a band where it kept contact
-  # in 32 % of the samples.
+  # From the table top (0.52 m): its height + the ball radius + 2.5 cm; the
+  # upper limit is the arm's reach, not the bowl's rim.
   min_tip_height: 0.575
-  max_tip_height: 0.615
+  max_tip_height: 0.80
 sensor:
   # The PR2 inferred contact from its wrist force exceeding 1 N.
   mode: wrist_force
@@ -61,15 +57,25 @@ controller:
   # 6.5 -> 4.6 N, contact 97 -> 95 %, final U 0.096 -> 0.017, Hausdorff
   # above z_limit 13.8 -> 11.1 cm, 764 -> 501 points.
   limit_force_proportional_gain: 40.0
+  # The options for objects it has not seen (docs/controller.md section 7):
+  # a 1 kHz wall at the height limits, the push back to the last contact
+  # after lift-off, and the strategy's step and the push levelled at the
+  # height limits.
+  height_wall_stiffness: 2000.0
+  height_wall_damping: 50.0
+  lost_contact_normal: true
+  slide_along_height_limits: true
+  level_push_at_height_limits: true
 gp:
-  # Surface extraction box: the reachable region above the range
-  # restriction (2 cm below z_limit) around the bowl's placement. With no
-  # free-space points beside the wall (the ball stays in contact) the GP
-  # zero level set bulges out to the box faces; the larger box
-  # [0.30,-0.44,0.50]-[0.80,0.06,0.72] gave U 0.40 / Hausdorff 0.21 on the
-  # same data where this one gives 0.16 / 0.15.
-  workspace_lower: [0.35, -0.39, 0.54]
-  workspace_upper: [0.75, 0.01, 0.68]
+  # In contact the tip centre goes in too, with target 1: the ball hardly
+  # ever leaves the bowl, and without free-space points beside the wall the
+  # GP cannot tell its outside from its inside (docs/decisions.md, "The tip
+  # centre beside each contact").
+  tip_free_space_in_contact: true
+  # Surface extraction box: the arm's reachable region above the range
+  # restriction (2 cm below z_limit), not a box fitted round the bowl.
+  workspace_lower: [0.25, -0.55, 0.54]
+  workspace_upper: [0.85, 0.15, 0.80]
   surface_resolution: 0.01
   surface_period: 2.0
 stop:

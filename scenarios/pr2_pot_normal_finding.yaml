@@ -5,7 +5,7 @@
 # and, once found, n_d2 = (0, -1, 0) (90 deg round). Both lie on the side
 # wall, inside the height band the ball can touch. The robot knows the table
 # height (min_tip_height, z_limit), its reach (max_tip_height, the GP's
-# box) and the direction to the object, as in sweeps/robust_pr2_unseen.yaml;
+# box) and the direction to the object, as in pr2_bowl_greedy;
 # a goal is declared on the measured normal (strategy.normal_feedback).
 # Its sweep: sweeps/normal_finding_pr2.yaml.
 name: pr2_pot_normal_finding
@@ -40,8 +40,8 @@ strategy:
   z_limit: 0.56
   z_penalty: 100.0
 controller:
-  # pr2_bowl_greedy's gains and the object-agnostic options of
-  # sweeps/robust_pr2_unseen.yaml (docs/controller.md section 7).
+  # pr2_bowl_greedy's gains and its options for objects it has not seen
+  # (docs/controller.md section 7).
   measured_normal_weight: 0.5
   max_step: 0.02
   compliance: 0.8

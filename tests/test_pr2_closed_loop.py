@@ -1,12 +1,17 @@
 """The PR2 closed loop on the salad bowl: it reaches the bowl and keeps contact.
 
-A short run of the shipped greedy bowl scenario (wrist force/torque sensing,
-the range restriction, the measured-normal blend): the ball touches the bowl
-within the approach, keeps the 1 N contact for most of the following
-seconds, and the limit-force law keeps the force bounded.
+A short run of the greedy bowl scenario as it was tuned on that bowl
+(``tests/data/pr2_bowl_tuned.yaml``: wrist force/torque sensing, the range
+restriction, the measured-normal blend, a start 2 cm from the wall): the
+ball touches the bowl within the approach, keeps the 1 N contact for most of
+the following seconds, and the limit-force law keeps the force bounded. The
+shipped, object-agnostic scenario is tested on a bowl it has not seen in
+tests/test_robust_closed_loop.py.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +20,8 @@ from pydrake.systems.analysis import Simulator
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.robots import pr2
 from drake_tactile.scenario import load_scenario, scenario_object
+
+TUNED = Path(__file__).parent / "data" / "pr2_bowl_tuned.yaml"
 
 pytestmark = pytest.mark.slow
 
@@ -25,7 +32,7 @@ WINDOW = 4.0
 
 @pytest.fixture(scope="module")
 def pr2_run(tmp_path_factory):
-    scenario = load_scenario("pr2_bowl_greedy")
+    scenario = load_scenario(TUNED)
     obj = scenario_object(scenario)
     diagram = build_exploration_diagram(
         scenario, scene_dir=tmp_path_factory.mktemp("scene")

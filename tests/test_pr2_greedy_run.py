@@ -1,10 +1,14 @@
-"""The flagship run, as `drake-tactile explore` runs it: the PR2's greedy
-exploration of the salad bowl (``pr2_bowl_greedy``), its first 1.2 m.
+"""The PR2's greedy exploration of the salad bowl as `drake-tactile explore`
+runs it, its first 1.2 m, with the scenario as it was tuned on that bowl
+(``tests/data/pr2_bowl_tuned.yaml``; the shipped flagship is the
+object-agnostic set, tested in tests/test_robust_closed_loop.py).
 
 What the paper's Fig. 4a shows and the scenario reproduces: the
 uncertainty measure U (8) falls steadily while the ball slides over the
 bowl, and the learned surface closes in on the bowl above z_limit.
 """
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,11 +19,12 @@ from drake_tactile.scenario import load_scenario
 pytestmark = pytest.mark.slow
 
 TRAVEL = 1.2
+TUNED = Path(__file__).parent / "data" / "pr2_bowl_tuned.yaml"
 
 
 @pytest.fixture(scope="module")
 def record(tmp_path_factory):
-    scenario = load_scenario("pr2_bowl_greedy")
+    scenario = load_scenario(TUNED)
     scenario.stop.max_travel = TRAVEL
     return run(scenario, tmp_path_factory.mktemp("pr2_greedy"), progress=False)
 

@@ -3,11 +3,12 @@
 - The cylinder robot: an ellipsoid placed, turned and scaled as
   sweeps/robust_cylinder.yaml draws it (case ellipsoid_greedy_s2: offset
   (-0.4, 1.4, 2.4) cm, yaw 6.24 rad, scale 1.15).
-- The PR2 with the object-agnostic set of sweeps/robust_pr2_unseen.yaml
-  (start, height limits and extraction box from the table and the arm's
-  reach; the height wall, the lost-contact normal, sliding along the
-  limits): a salad bowl 27.6 x 8.2 cm (bowl 2 of the sweep scaled 0.92),
-  moved and turned (case salad_bowl2_greedy_s2).
+- The PR2 with its shipped, object-agnostic set (pr2_bowl_greedy: start,
+  height limits and extraction box from the table and the arm's reach; the
+  height wall, the lost-contact normal, sliding along the limits, the tip
+  centres beside the contacts) in sweeps/robust_pr2.yaml: a salad bowl
+  27.6 x 8.2 cm (bowl 2 of the sweep scaled 0.92), moved and turned (case
+  salad_bowl2_greedy_s2).
 """
 
 import pytest
@@ -48,7 +49,7 @@ def test_cylinder_robot_on_an_unseen_placement_and_size(tmp_path):
 @pytest.mark.slow
 def test_pr2_on_an_unseen_bowl_with_nothing_taken_from_it(tmp_path):
     scenario, summary, u = run_sweep_case(
-        "robust_pr2_unseen", "salad_bowl2_greedy_s2", tmp_path
+        "robust_pr2", "salad_bowl2_greedy_s2", tmp_path
     )
     assert scenario.controller.height_wall_stiffness > 0
     limit = scenario.controller.force_limit

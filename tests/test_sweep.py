@@ -447,18 +447,15 @@ _SLOW_TO_EXPAND = {"paper_fig3", "robust_cylinder"}
     ids=lambda p: p.stem,
 )
 def test_shipped_sweeps_expand_into_runnable_cases(path):
-    """A shipped spec gives distinct cases, some of which can run, and the
-    ones that can load as scenarios (robust_pr2's tuned start lies inside
-    some of its drawn bowls: those are recorded as not run)."""
+    """A shipped spec gives distinct cases, every one of which can run and
+    loads as a scenario."""
     spec, base = load_sweep_spec(path)
     cases = expand_cases(spec, base)
     assert cases and len({c.case_id for c in cases}) == len(cases)
     valid = [c for c in cases if c.invalid is None]
-    assert valid
+    assert len(valid) == len(cases), [c.invalid for c in cases if c.invalid]
     for case in valid[:: max(1, len(valid) // 5)]:
         load_scenario(case.scenario_yaml)
-    if path.stem != "robust_pr2":
-        assert len(valid) == len(cases), [c.invalid for c in cases if c.invalid]
 
 
 def test_a_case_that_cannot_run_is_recorded_and_the_others_run(tmp_path):
