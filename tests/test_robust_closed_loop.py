@@ -59,9 +59,12 @@ def test_pr2_on_an_unseen_bowl_with_nothing_taken_from_it(tmp_path):
     # 91.9 %, 4.10 N, U 2.89 -> 0.967, 51 s simulated; without the levelled
     # push on that machine U was 1.10 at 1.5 m. The same code runs
     # differently on the two CPUs (docs/results.md), and U on a bowl falls
-    # in steps as sheets of the extrapolated surface vanish, so the bound
-    # is a halving, not the 5x the first machine showed.
+    # in steps as sheets of the extrapolated surface vanish. Measured
+    # (2026-12-21, ac5bcb3, the AMD machine, with the tip centres beside
+    # the contacts, which keep those sheets away): contact 93.9 %, 3.53 N,
+    # U 2.99 -> 0.086, 41 s simulated; so the bound is the sweep's 5x.
+    assert scenario.gp.tip_free_space_in_contact
     assert summary["contact_fraction"] >= 0.9
     assert summary["max_contact_force_n"] <= 1.5 * limit
-    assert summary["final_uncertainty"] < 0.5 * u[0]
+    assert summary["final_uncertainty"] < 0.2 * u[0]
     assert summary["travel_m"] >= 1.5
