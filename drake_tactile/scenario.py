@@ -236,6 +236,10 @@ class ControllerConfig:
     # instead of 30, 48/50 instead of 47/50 cases met all three robustness
     # criteria, the largest force fell from 5.25 to 4.86 N (docs/results.md).
     limit_force_proportional_gain: float = 45.0
+    # The integral pull k_f e never exceeds the measured force F (limit_force.
+    # LimitForceConfig.cap_at_force): after lift-off the stored state stops
+    # pulling the tip away at once (docs/controller.md section 4).
+    limit_force_cap_at_force: bool = False
     # Time constant of a first-order low-pass on the force the limit-force
     # law reads [s]; 0 = the raw reading (see docs/controller.md).
     limit_force_filter_time: float = 0.0

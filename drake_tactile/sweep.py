@@ -435,11 +435,26 @@ def _is_finished(case_dir: Path, case: Case) -> bool:
     if recorded == case.scenario_yaml:
         return True
     # The same scenario written by another version (e.g. a field added
-    # since, at its default) is still the same case.
+    # since, at its default), or from a checkout in another folder, is
+    # still the same case.
     try:
-        return load_scenario(recorded) == load_scenario(case.scenario_yaml)
+        return _same_scenario(
+            load_scenario(recorded), load_scenario(case.scenario_yaml)
+        )
     except ValueError:
         return False
+
+
+def _same_scenario(a, b) -> bool:
+    """Whether two scenarios run the same: equal, or equal but for
+    ``base_dir``, which only resolves a relative mesh path (a sweep's cases
+    hold absolute ones)."""
+    if a == b:
+        return True
+    relative_mesh = (
+        a.object.shape == "mesh" and not Path(a.object.path or "").is_absolute()
+    )
+    return not relative_mesh and dc.replace(a, base_dir=b.base_dir) == b
 
 
 def run_case(case_dir: str) -> dict:

@@ -678,6 +678,61 @@ def test_height_limit_task_upper_side_pulls_down_and_both_sides_compose():
         height_limit_task([0, 0, 0.58], J, None, **kw)
 
 
+def test_limit_force_integral_pull_capped_at_the_measured_force():
+    cfg = LimitForceConfig(gain=50.0, proportional_gain=10.0, cap_at_force=True)
+    plain = LimitForceConfig(gain=50.0, proportional_gain=10.0)
+    for e in (0.0, 0.01, 0.04, 0.2):
+        for force in (0.0, 0.3, 1.0, 2.5, 3.0, 4.0, 12.0):
+            expected = min(50.0 * e, force) + 10.0 * max(force - 3.0, 0.0)
+            assert limit_force_pull(e, cfg, force) == pytest.approx(expected)
+        # Off the object the stored state pulls nothing; without the cap k_f e.
+        assert limit_force_pull(e, cfg, 0.0) == 0.0
+        assert limit_force_pull(e, plain, 0.0) == pytest.approx(50.0 * e)
+    # In steady contact (k_f e = F_push - F_lim < F) the cap changes nothing.
+    assert limit_force_pull(0.04, cfg, 3.0) == limit_force_pull(0.04, plain, 3.0)
+    # Continuous in F: no jump at lift-off.
+    for f0 in (0.0, 2.0, 3.0):
+        lo = limit_force_pull(0.04, cfg, f0 - 1e-9 if f0 else 0.0)
+        hi = limit_force_pull(0.04, cfg, f0 + 1e-9)
+        assert abs(hi - lo) < 1e-6
+
+
+def test_limit_force_cap_lets_the_push_return_at_once_after_lift_off():
+    """The closed-loop toy of the test above, settled at 3 N, then the
+    surface drops 3 mm (the tip slides off an edge): without the cap the
+    stored 2 N of pull holds the tip back as it decays (tau 0.2 s); with it
+    the push brings the tip back sooner; both settle at 3 N again."""
+    m, k_env, c_env, kd, v_ref, dt = 0.5, 2000.0, 20.0, 250.0, -0.02, 1e-3
+    back = {}
+    for cap in (False, True):
+        cfg = LimitForceConfig(cap_at_force=cap)
+        x, v, e, surface = 0.01, 0.0, 0.0, 0.0
+        forces, pulls = [], []
+        for k in range(5000):
+            if k == 3000:
+                surface = -0.003
+            pen = max(surface - x, 0.0)
+            force = max(k_env * pen - c_env * v, 0.0) if pen > 0.0 else 0.0
+            e = limit_force_update(e, force, dt, cfg)
+            pull = limit_force_pull(e, cfg, force)
+            v += dt * (kd * (v_ref - v) + force + pull) / m
+            x += dt * v
+            forces.append(force)
+            pulls.append(pull)
+        forces, pulls = np.array(forces), np.array(pulls)
+        assert np.median(forces[2000:3000]) == pytest.approx(3.0, abs=0.01)
+        assert np.median(forces[-500:]) == pytest.approx(3.0, abs=0.01)
+        first = 3000 + int(np.argmax(forces[3000:] > 1.0))
+        back[cap] = (first - 3000) * dt
+        flight = pulls[3000:first][forces[3000:first] == 0.0]
+        if cap:
+            np.testing.assert_array_equal(flight, 0.0)
+        else:
+            assert flight.max() > 1.0
+    # Measured: 0.138 s without the cap, 0.102 s with it.
+    assert back[True] < 0.85 * back[False]
+
+
 def test_limit_force_proportional_part_acts_only_above_the_limit():
     cfg = LimitForceConfig(force_limit=3.0, gain=50.0, proportional_gain=10.0)
     J = np.eye(3)

@@ -2,6 +2,7 @@
 and the report."""
 
 import csv
+import dataclasses as dc
 import json
 import os
 import shutil
@@ -581,6 +582,31 @@ def test_a_case_recorded_by_an_older_version_counts_as_finished(tmp_path):
         case.scenario_yaml.replace("force_limit: 3.0", "force_limit: 2.0")
     )
     assert not sweep_module._is_finished(d, case)
+
+
+def test_a_case_resolved_in_another_checkout_counts_as_finished(tmp_path):
+    """A sweep resumed from a copy of the code in another folder: the
+    recorded scenario differs in base_dir alone (it once re-ran every case),
+    which no sweep case needs (its mesh paths are absolute)."""
+    spec, base = load_sweep_spec(SMOKE)
+    case = expand_cases(spec, base)[0]
+    d = tmp_path / case.case_id
+    d.mkdir()
+    (d / "case.json").write_text(json.dumps({"status": "done"}))
+    scenario = load_scenario(case.scenario_yaml)
+    assert scenario.base_dir and scenario.object.shape != "mesh"
+    elsewhere = case.scenario_yaml.replace(
+        f"base_dir: {scenario.base_dir}", "base_dir: /another/checkout/scenarios"
+    )
+    assert elsewhere != case.scenario_yaml
+    (d / "scenario.yaml").write_text(elsewhere)
+    assert sweep_module._is_finished(d, case)
+    # A relative mesh path is resolved from base_dir: there it matters.
+    a = dc.replace(
+        scenario, object=dc.replace(scenario.object, shape="mesh", path="m.obj")
+    )
+    assert not sweep_module._same_scenario(a, dc.replace(a, base_dir="/elsewhere"))
+    assert sweep_module._same_scenario(a, dc.replace(a))
 
 
 @pytest.mark.slow

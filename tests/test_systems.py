@@ -1347,6 +1347,44 @@ def test_limit_force_law_pulls_back_above_the_limit():
     np.testing.assert_allclose(state()[1:4], [0.0, -1.0, 0.0], atol=1e-15)
 
 
+@pytest.mark.parametrize("cap", [False, True])
+def test_limit_force_cap_leaves_no_pull_after_lift_off(cap):
+    """controller.limit_force_cap_at_force in the 1 kHz controller: after
+    0.1 s at 5 N the state e is the same either way; once the force is gone
+    the stored pull k_f e is still applied without the cap and not with it,
+    and in contact the torque is the uncapped one (k_f e < F)."""
+    plant, spec, _ = cylinder_plant()
+    config = ControllerConfig(limit_force_cap_at_force=cap)
+    controller = joint_controller(plant, spec, config)
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
+    controller.GetInputPort("desired_state").FixValue(
+        context, np.r_[q, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0]
+    )
+    controller.GetInputPort("surface_normal").FixValue(context, [0.0, -1.0, 0.0])
+    controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    u_free = np.array(controller.GetOutputPort("actuation").Eval(context))
+    F = 5.0
+    controller.GetInputPort("contact_force").FixValue(context, [0.0, -F, 0.0])
+    simulator.AdvanceTo(0.0205)  # 21 updates at 5 N
+    e = controller.GetOutputPort("limit_force_state").Eval(context)[0]
+    np.testing.assert_allclose(e, 21e-3 * (F - config.force_limit), rtol=1e-9)
+    jt_nc = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0])
+    du = np.array(controller.GetOutputPort("actuation").Eval(context)) - u_free
+    pull = config.limit_force_gain * e + config.limit_force_proportional_gain * (
+        F - config.force_limit
+    )
+    np.testing.assert_allclose(du, pull * jt_nc, atol=1e-9)
+    # Lift-off: no force, e still stored (released over tau = 0.2 s).
+    controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    assert controller.GetOutputPort("limit_force_state").Eval(context)[0] == e
+    du = np.array(controller.GetOutputPort("actuation").Eval(context)) - u_free
+    expected = 0.0 if cap else config.limit_force_gain * e
+    np.testing.assert_allclose(du, expected * jt_nc, atol=1e-9)
+
+
 def test_limit_force_filter_low_passes_the_force_the_law_reads():
     """limit_force_filter_time tau: the law reads f_k = f_k-1 + w (F - f_k-1),
     w = dt / (tau + dt); a 500 Hz alternating reading (the wrist sensor's

@@ -9,6 +9,7 @@ motion"). This is the integral law of the sliding prototype
     F > F_lim: de/dt = F - F_lim                    (grow while above the limit)
     F <= F_lim: de/dt = -min(F_lim - F, e / tau)    (release)
     torque     u_f = (k_f e + k_p (F - F_lim)_+) J_pos^T n_c    [N m] or [N]
+               (with ``cap_at_force``: min(k_f e, F) in place of k_f e)
 
 ``F`` is the measured normal contact force magnitude (>= 0) and ``n_c`` the
 measured *outward* contact normal (unit, from the object toward the tip: the
@@ -62,6 +63,11 @@ class LimitForceConfig:
     # True: release at min(F_lim - F, e / tau) (continuous in F); False: the
     # prototype's e / tau.
     smooth_release: bool = True
+    # True: the integral pull is min(k_f e, F), never more than the force
+    # felt, so the stored state cannot pull the tip off the object or hold it
+    # off after lift-off (in steady contact k_f e = F_push - F_lim < F, and
+    # the cap is inactive); False: k_f e.
+    cap_at_force: bool = False
 
     def __post_init__(self) -> None:
         if not self.force_limit > 0.0:
@@ -115,9 +121,14 @@ def limit_force_update(
 
 
 def limit_force_pull(e: float, config: LimitForceConfig, force: float = 0.0) -> float:
-    """The Cartesian pull-back force ``k_f e + k_p (F - F_lim)_+`` [N]."""
-    excess = max(float(force) - config.force_limit, 0.0)
-    return config.gain * float(e) + config.proportional_gain * excess
+    """The Cartesian pull-back force ``k_f e + k_p (F - F_lim)_+`` [N]
+    (``min(k_f e, F) + ...`` with ``config.cap_at_force``)."""
+    force = float(force)
+    excess = max(force - config.force_limit, 0.0)
+    integral = config.gain * float(e)
+    if config.cap_at_force:
+        integral = min(integral, max(force, 0.0))
+    return integral + config.proportional_gain * excess
 
 
 def limit_force_torque(

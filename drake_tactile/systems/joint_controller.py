@@ -105,6 +105,7 @@ class JointPdLimitForceController(LeafSystem):
             gain=config.limit_force_gain,
             decay_time=config.limit_force_decay_time,
             proportional_gain=config.limit_force_proportional_gain,
+            cap_at_force=config.limit_force_cap_at_force,
         )
         self._dt = float(time_step)
         self._joint_wall = config.joint_limit_wall_band > 0.0
