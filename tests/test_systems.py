@@ -1347,23 +1347,30 @@ def test_limit_force_law_pulls_back_above_the_limit():
     np.testing.assert_allclose(state()[1:4], [0.0, -1.0, 0.0], atol=1e-15)
 
 
+def limit_force_rig(config, qdot_star):
+    """The joint controller on the cylinder robot at rest in a Simulator,
+    its reference at q with ``qdot_star`` and the surface normal -y."""
+    plant, spec, _ = cylinder_plant()
+    controller = joint_controller(plant, spec, config)
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal
+    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
+    controller.GetInputPort("desired_state").FixValue(context, np.r_[q, qdot_star])
+    controller.GetInputPort("surface_normal").FixValue(context, [0.0, -1.0, 0.0])
+    return controller, simulator, context
+
+
 @pytest.mark.parametrize("cap", [False, True])
 def test_limit_force_cap_leaves_no_pull_after_lift_off(cap):
     """controller.limit_force_cap_at_force in the 1 kHz controller: after
     0.1 s at 5 N the state e is the same either way; once the force is gone
     the stored pull k_f e is still applied without the cap and not with it,
     and in contact the torque is the uncapped one (k_f e < F)."""
-    plant, spec, _ = cylinder_plant()
     config = ControllerConfig(limit_force_cap_at_force=cap)
-    controller = joint_controller(plant, spec, config)
-    simulator = Simulator(controller)
-    context = simulator.get_mutable_context()
-    q = spec.q_nominal
-    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
-    controller.GetInputPort("desired_state").FixValue(
-        context, np.r_[q, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0]
+    controller, simulator, context = limit_force_rig(
+        config, [0.0, 0.05, 0.0, 0.0, 0.0, 0.0]
     )
-    controller.GetInputPort("surface_normal").FixValue(context, [0.0, -1.0, 0.0])
     controller.GetInputPort("contact_force").FixValue(context, np.zeros(3))
     u_free = np.array(controller.GetOutputPort("actuation").Eval(context))
     F = 5.0
@@ -1390,16 +1397,9 @@ def test_limit_force_filter_low_passes_the_force_the_law_reads():
     w = dt / (tau + dt); a 500 Hz alternating reading (the wrist sensor's
     chatter) is cut to w / (2 - w) of its size and does not engage the law.
     """
-    plant, spec, _ = cylinder_plant()
     tau, dt = 0.005, 1e-3
     config = ControllerConfig(limit_force_filter_time=tau)
-    controller = joint_controller(plant, spec, config)
-    simulator = Simulator(controller)
-    context = simulator.get_mutable_context()
-    q = spec.q_nominal
-    controller.GetInputPort("robot_state").FixValue(context, np.r_[q, np.zeros(6)])
-    controller.GetInputPort("desired_state").FixValue(context, np.r_[q, np.zeros(6)])
-    controller.GetInputPort("surface_normal").FixValue(context, [0.0, -1.0, 0.0])
+    controller, simulator, context = limit_force_rig(config, np.zeros(6))
     port = controller.GetInputPort("contact_force")
     port.FixValue(context, np.zeros(3))
 
@@ -1423,12 +1423,7 @@ def test_limit_force_filter_low_passes_the_force_the_law_reads():
     expected = -5.0 + (start[1] + 5.0) * (1.0 - w) ** 10
     np.testing.assert_allclose(state()[5], expected, rtol=1e-9)
     # Without the filter the law reads the raw force: one update stores it.
-    raw = joint_controller(plant, spec, ControllerConfig())
-    raw_sim = Simulator(raw)
-    raw_context = raw_sim.get_mutable_context()
-    raw.GetInputPort("robot_state").FixValue(raw_context, np.r_[q, np.zeros(6)])
-    raw.GetInputPort("desired_state").FixValue(raw_context, np.r_[q, np.zeros(6)])
-    raw.GetInputPort("surface_normal").FixValue(raw_context, [0.0, -1.0, 0.0])
+    raw, raw_sim, raw_context = limit_force_rig(ControllerConfig(), np.zeros(6))
     raw.GetInputPort("contact_force").FixValue(raw_context, [0.0, -5.0, 0.0])
     raw_sim.AdvanceTo(0.5 * dt)  # the update at t = 0
     raw_state = raw.GetOutputPort("limit_force_state").Eval(raw_context)
