@@ -15,7 +15,7 @@ FREE_SPACE = 1.0
 
 
 class GpSurfaceEstimator(LeafSystem):
-    """Collects one tactile point per tick and keeps the GP model, eqs. (1)-(7).
+    """Collects the tactile points of each tick and keeps the GP model, eqs. (1)-(7).
 
     Every ``update_period`` (the paper: 0.2 s) it adds the contact point with
     target 0 when ``in_contact`` is set, and otherwise the tip centre with
