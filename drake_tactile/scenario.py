@@ -238,7 +238,8 @@ class ControllerConfig:
     limit_force_proportional_gain: float = 45.0
     # The integral pull k_f e never exceeds the measured force F (limit_force.
     # LimitForceConfig.cap_at_force): after lift-off the stored state stops
-    # pulling the tip away at once (docs/controller.md section 4).
+    # pulling the tip away at once. Off everywhere: on the PR2 a box case
+    # then peaked above 3x the limit (docs/decisions.md).
     limit_force_cap_at_force: bool = False
     # Time constant of a first-order low-pass on the force the limit-force
     # law reads [s]; 0 = the raw reading (see docs/controller.md).

@@ -20,8 +20,8 @@ class GpSurfaceEstimator(LeafSystem):
     Every ``update_period`` (the paper: 0.2 s) it adds the contact point with
     target 0 when ``in_contact`` is set, and otherwise the tip centre with
     target 1 (free space); with ``tip_free_space_in_contact`` a contact also
-    adds the tip centre with target 1. The model lives in abstract state as a cheap
-    copy-on-write snapshot (see :meth:`GPImplicitSurface.copy`); readers of
+    adds the tip centre with target 1. The model lives in abstract state as a
+    cheap copy-on-write snapshot (see :meth:`GPImplicitSurface.copy`); readers of
     ``gp_model`` must never mutate it.
 
     Every ``surface_period`` it extracts the zero level set (marching cubes)
