@@ -125,6 +125,9 @@ def build(scenario: Scenario):
     connect(direction.get_output_port(), task_space.GetInputPort("direction"))
     force = sensor.GetOutputPort("contact_force")
     connect(force, task_space.GetInputPort("contact_force"))
+    connect(
+        sensor.GetOutputPort("contact_point"), task_space.GetInputPort("contact_point")
+    )
     connect(plant.get_state_output_port(), joint.GetInputPort("robot_state"))
     for name in ("desired_state", "surface_normal"):
         connect(task_space.GetOutputPort(name), joint.GetInputPort(name))

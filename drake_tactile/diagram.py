@@ -241,6 +241,9 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     connect(
         reading.GetOutputPort("contact_force"), task_space.GetInputPort("contact_force")
     )
+    connect(
+        reading.GetOutputPort("contact_point"), task_space.GetInputPort("contact_point")
+    )
     connect(plant.get_state_output_port(), joint.GetInputPort("robot_state"))
     connect(
         task_space.GetOutputPort("desired_state"), joint.GetInputPort("desired_state")

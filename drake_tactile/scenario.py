@@ -211,6 +211,12 @@ class ControllerConfig:
     # blended into the GP normal n_F of the tasks while in contact [-]; 0 is
     # the paper's pure GP parameterisation.
     measured_normal_weight: float = 0.0
+    # What the measured normal is read from while in contact: "force", the
+    # contact force's direction, which friction tilts against the sliding
+    # (by up to atan(mu), 17 deg at mu 0.3); or "contact_point", the
+    # direction from the sensor's contact point to the tip centre, which
+    # the sphere's geometry makes the true normal (docs/decisions.md).
+    measured_normal_source: str = "force"
     # Longest sideways reference step of (16); longer steps are cut [m].
     max_step: float = 0.04
     # Posture task weights on translations / rotations (cylinder) [-].
@@ -392,6 +398,7 @@ PROBING_STRATEGIES = ("random_probing", "active_probing")
 _ACQUISITIONS = ("variance", "normal_finding")
 _SENSOR_MODES = ("contact_point", "wrist_force")
 _COMPLIANCE_MODES = ("joint", "cartesian")
+_MEASURED_NORMAL_SOURCES = ("force", "contact_point")
 
 
 def scenario_names() -> list[str]:
@@ -545,6 +552,11 @@ def validate_scenario(s: Scenario) -> None:
         s.controller.compliance_mode in _COMPLIANCE_MODES,
         f"unknown controller.compliance_mode '{s.controller.compliance_mode}'; "
         f"use {_COMPLIANCE_MODES}",
+    )
+    _check(
+        s.controller.measured_normal_source in _MEASURED_NORMAL_SOURCES,
+        "unknown controller.measured_normal_source "
+        f"'{s.controller.measured_normal_source}'; use {_MEASURED_NORMAL_SOURCES}",
     )
     _check(
         s.sensor.mode in _SENSOR_MODES,

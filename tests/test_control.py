@@ -835,6 +835,34 @@ def test_measured_contact_normal_in_contact_and_after_lift_off():
     assert measured_contact_normal(x, np.zeros(3), None, **kw) == (None, None)
 
 
+def test_measured_contact_normal_from_the_contact_point_ignores_friction():
+    """Sliding with friction mu, the force on the tip leans back against the
+    motion, f = N (n - mu t); from the sensor's contact point the normal is
+    the sphere's, unit(x - p), which is n: the force's direction is atan(mu)
+    off it."""
+    x = np.array([0.4, -0.2, 0.6])
+    n = np.array([0.0, 0.6, 0.8])
+    t = np.array([1.0, 0.0, 0.0])  # sliding along +x
+    r, mu = 0.03, 0.3
+    p = x - r * n
+    f = 3.0 * (n - mu * t)
+    kw = dict(threshold=1.0, tip_radius=r)
+    m_force, _ = measured_contact_normal(x, f, None, **kw)
+    assert np.degrees(np.arccos(m_force @ n)) == pytest.approx(
+        np.degrees(np.arctan(mu))
+    )
+    m, p_c = measured_contact_normal(x, f, None, contact_point=p, **kw)
+    np.testing.assert_allclose(m, n, atol=1e-12)
+    np.testing.assert_allclose(p_c, p)
+    # Below the threshold the point is not read: the kept point decides.
+    m_off, kept = measured_contact_normal(x, 0.1 * n, p, contact_point=x, **kw)
+    np.testing.assert_allclose(m_off, n, atol=1e-12)
+    assert kept is p
+    # A point at the centre (no geometry) falls back to the force.
+    m_c, _ = measured_contact_normal(x, f, None, contact_point=x, **kw)
+    np.testing.assert_allclose(m_c, m_force)
+
+
 def test_blend_normal():
     n = np.array([0.0, 0.0, 1.0])
     m = np.array([1.0, 0.0, 0.0])

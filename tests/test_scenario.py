@@ -107,6 +107,10 @@ def test_override_merges_dotted_keys_into_a_copy():
         ("gp.length_scale=-1", "gp.length_scale"),
         ("strategy.kind=zigzag", "unknown strategy"),
         ("controller.compliance_mode=cart", "unknown controller.compliance_mode"),
+        (
+            "controller.measured_normal_source=torque",
+            "unknown controller.measured_normal_source",
+        ),
     ],
 )
 def test_bad_overrides_raise_one_line_errors(assignment, fragment):

@@ -1584,6 +1584,43 @@ def test_task_space_blends_the_measured_contact_normal(beta):
     np.testing.assert_allclose(n, expected / np.linalg.norm(expected), atol=1e-12)
 
 
+@pytest.mark.parametrize("source", ["force", "contact_point"])
+def test_task_space_reads_the_measured_normal_from_its_source(source):
+    """A force leaning back 17 deg against the sliding (friction 0.3) and the
+    contact point straight below the tip: with ``measured_normal_source``
+    "contact_point" the blended normal uses the point's direction, which
+    is the true one, and ignores the force's."""
+    plant, spec, _ = cylinder_plant(tip=_TIP)
+    beta = 1.0
+    config = ControllerConfig(
+        measured_normal_weight=beta, measured_normal_source=source
+    )
+    controller = TaskSpaceController(
+        plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
+    )
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    q = spec.q_nominal.copy()
+    controller.GetInputPort("robot_state").FixValue(
+        context, np.concatenate([q, np.zeros(6)])
+    )
+    controller.GetInputPort("gp_model").FixValue(
+        context, AbstractValue.Make(hemisphere_gp())
+    )
+    controller.GetInputPort("has_surface").FixValue(context, [1.0])
+    controller.GetInputPort("direction").FixValue(context, np.zeros(3))
+    force = 3.0 * np.array([-0.3, 0.0, 1.0])
+    controller.GetInputPort("contact_force").FixValue(context, force)
+    x, _ = tip_jacobian(plant, spec, q)
+    controller.GetInputPort("contact_point").FixValue(
+        context, x - spec.tip_radius * np.array([0.0, 0.0, 1.0])
+    )
+    simulator.AdvanceTo(0.005)
+    n = np.array(controller.GetOutputPort("surface_normal").Eval(context))
+    expected = force / np.linalg.norm(force) if source == "force" else [0.0, 0.0, 1.0]
+    np.testing.assert_allclose(n, expected, atol=1e-12)
+
+
 def test_task_space_cuts_a_remote_reference_to_max_step():
     """Eq. (16): a remote reference is interpolated, still on the tangent plane."""
     d = np.array([0.05, -0.1, -0.15])  # far longer than max_step

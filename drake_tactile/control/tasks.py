@@ -227,12 +227,16 @@ def measured_contact_normal(
     *,
     threshold: float,
     tip_radius: float,
+    contact_point: np.ndarray | None = None,
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The measured outward normal at the tip centre x, and the contact point.
 
     In contact (``|f| > threshold``) the normal is the contact force's
     direction ``m = f / |f|`` and the contact point is ``p_c = x - r m`` on
-    the tip sphere of radius r. Out of contact the normal continues as
+    the tip sphere of radius r. Given the sensor's ``contact_point`` p
+    instead, the normal is ``m = unit(x - p)`` and ``p_c = p``: for a sphere
+    that is the surface normal, whatever the friction, while the force leans
+    back against the sliding by up to atan(mu). Out of contact the normal continues as
     ``m = unit(x - p_c)`` from the last contact point: at lift-off that is
     the last force direction (no jump), and afterwards the contact push
     along -n (11) heads back to where the object was last felt, round an
@@ -244,6 +248,12 @@ def measured_contact_normal(
     x = np.asarray(x, dtype=float).reshape(3)
     magnitude = float(np.sqrt(f @ f))
     if magnitude > threshold:
+        if contact_point is not None:
+            p = np.asarray(contact_point, dtype=float).reshape(3)
+            v = x - p
+            norm = float(np.sqrt(v @ v))
+            if norm > 1e-9:
+                return v / norm, p
         m = f / magnitude
         return m, x - tip_radius * m
     if last_contact is None:

@@ -43,7 +43,9 @@ class TaskSpaceController(LeafSystem):
     With ``measured_normal_weight`` w > 0, a measured normal m is blended
     into n_F, unit((1 - w) n_F + w m) (off by default: the paper's pure GP
     tasks): in contact (force above ``contact_threshold``) the contact
-    force's direction; after lift-off, with ``lost_contact_normal``, the
+    force's direction, or with ``measured_normal_source`` "contact_point"
+    the direction from the sensor's ``contact_point`` to the tip centre,
+    which friction does not tilt; after lift-off, with ``lost_contact_normal``, the
     direction from the last measured contact point to the tip centre
     (``tasks.measured_contact_normal``), so m does not jump at lift-off and
     the push heads back to where the object was last felt. With
@@ -70,6 +72,7 @@ class TaskSpaceController(LeafSystem):
         - has_surface
         - direction
         - contact_force
+        - contact_point
         output_ports:
         - desired_state
         - surface_normal
@@ -109,6 +112,8 @@ class TaskSpaceController(LeafSystem):
         self._has_surface = self.DeclareVectorInputPort("has_surface", 1)
         self._direction = self.DeclareVectorInputPort("direction", 3)
         self._contact_force = self.DeclareVectorInputPort("contact_force", 3)
+        # Read only with measured_normal_source "contact_point".
+        self._contact_point = self.DeclareVectorInputPort("contact_point", 3)
 
         x0 = np.concatenate([spec.q_nominal, np.zeros(self._nv)])
         self._desired = self.DeclareDiscreteState(x0)
@@ -152,6 +157,11 @@ class TaskSpaceController(LeafSystem):
                     kept[:3] if remembered else None,
                     threshold=self._contact_threshold,
                     tip_radius=spec.tip_radius,
+                    contact_point=(
+                        self._contact_point.Eval(context)
+                        if c.measured_normal_source == "contact_point"
+                        else None
+                    ),
                 )
                 if point is not None and c.lost_contact_normal:
                     discrete_state.get_mutable_vector(self._last_contact).SetFromVector(
