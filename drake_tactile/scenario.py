@@ -129,6 +129,12 @@ class GpConfig:
     # of the contact is outside (docs/decisions.md); False: the paper, one
     # observation per update.
     tip_free_space_in_contact: bool = False
+    # The target those tip centres get [-]: 1 says "free space" as loudly as
+    # a point far from the object; a smaller value says "free, but near the
+    # surface" (about the tip's radius over the distance at which space
+    # counts as fully free), which keeps the GP from extrapolating the steep
+    # 0-to-1 step over the tip's radius into phantom walls (docs/decisions.md).
+    tip_free_space_target: float = 1.0
     # Period of the data-collection / GP update loop [s] (the paper: 5 Hz).
     update_period: float = 0.2
     # Period of the (slower) surface extraction and metrics [s].
@@ -617,6 +623,11 @@ def validate_scenario(s: Scenario) -> None:
         ("stop.max_sim_time", s.stop.max_sim_time),
     ]:
         _positive(value, what)
+    _check(
+        isinstance(s.gp.tip_free_space_target, (int, float))
+        and 0.0 < s.gp.tip_free_space_target <= 1.0,
+        f"gp.tip_free_space_target must be in (0, 1], got {s.gp.tip_free_space_target}",
+    )
     _check(
         isinstance(s.strategy.servo_slowdown_deg, (int, float))
         and 0.0 < s.strategy.servo_slowdown_deg <= 90.0,

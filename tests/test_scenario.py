@@ -107,6 +107,8 @@ def test_override_merges_dotted_keys_into_a_copy():
         ("gp.length_scale=-1", "gp.length_scale"),
         ("strategy.kind=zigzag", "unknown strategy"),
         ("controller.compliance_mode=cart", "unknown controller.compliance_mode"),
+        ("gp.tip_free_space_target=0", "gp.tip_free_space_target"),
+        ("gp.tip_free_space_target=1.5", "gp.tip_free_space_target"),
         (
             "controller.measured_normal_source=torque",
             "unknown controller.measured_normal_source",

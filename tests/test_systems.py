@@ -444,8 +444,13 @@ def test_estimator_model_output_is_a_snapshot():
     assert not np.allclose(late.mean(Q), early_mean)
 
 
-def test_estimator_adds_the_tip_centre_beside_each_contact_when_asked():
-    config = GpConfig(tip_free_space_in_contact=True, **_SMALL_WORKSPACE)
+@pytest.mark.parametrize("target", [1.0, 0.3])
+def test_estimator_adds_the_tip_centre_beside_each_contact_when_asked(target):
+    config = GpConfig(
+        tip_free_space_in_contact=True,
+        tip_free_space_target=target,
+        **_SMALL_WORKSPACE,
+    )
     estimator, simulator, context = estimator_sim(config)
     contact, tip, free = [0.1, 0.0, 0.0], [0.13, 0.0, 0.0], [0.0, 0.0, 0.19]
     fix_reading(estimator, context, 1, contact, tip)
@@ -454,7 +459,7 @@ def test_estimator_adds_the_tip_centre_beside_each_contact_when_asked():
     simulator.AdvanceTo(0.3)  # the tick at 0.2: out of contact, the tip alone
     gp = estimator.GetOutputPort("gp_model").Eval(context)
     np.testing.assert_array_equal(gp.points, [contact, tip, free])
-    np.testing.assert_array_equal(gp.values, [0.0, 1.0, 1.0])
+    np.testing.assert_array_equal(gp.values, [0.0, target, 1.0])
     assert estimator.GetOutputPort("num_points").Eval(context)[0] == 3
 
 
@@ -490,6 +495,42 @@ def test_tip_centres_beside_contacts_tell_the_gp_the_inside_from_the_outside():
         assert np.max(np.abs(gp.mean(contacts))) < 0.1
     assert abs(means[False][0]) < 0.35 and abs(means[False][1]) < 0.5
     assert means[True][0] < -1.0 and means[True][1] > 0.9
+
+
+def test_a_lower_tip_target_shrinks_the_phantom_behind_a_wall_seen_from_inside():
+    """The ball inside a ring-shaped wall (a bowl explored from within): the
+    contacts on the ring, each tip centre 3 cm further in. Nothing was
+    seen outside, yet with tip target 1 the mean stays below 0 (solid) far
+    out, 60 cm from the axis: the GP carries the steep 0-to-1 step across
+    the tip's radius on outward. With target 0.3 the step is gentler and
+    the mean is back above 0 (free) there, while the inside still reads
+    free and the contacts stay on the zero level."""
+    angles = np.linspace(0.0, 2.0 * math.pi, 60, endpoint=False)
+    outward = np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
+    readings = [
+        (0.12 * e + [0.0, 0.0, z], 0.09 * e + [0.0, 0.0, z])
+        for z in (0.0, 0.02, 0.04)
+        for e in outward
+    ]
+    far, inside = np.array([[0.6, 0.0, 0.02]]), np.array([[0.0, 0.0, 0.02]])
+    far_mean = {}
+    for target in (1.0, 0.3):
+        config = GpConfig(
+            tip_free_space_in_contact=True,
+            tip_free_space_target=target,
+            surface_period=1e6,
+            **_SMALL_WORKSPACE,
+        )
+        estimator, simulator, context = estimator_sim(config)
+        for k, (contact, tip) in enumerate(readings):
+            fix_reading(estimator, context, 1, contact, tip)
+            simulator.AdvanceTo(0.2 * k + 0.1)
+        gp = estimator.GetOutputPort("gp_model").Eval(context)
+        far_mean[target] = gp.mean(far)[0]
+        assert gp.mean(inside)[0] > 0.5
+        contacts = np.array([c for c, _ in readings])
+        assert np.max(np.abs(gp.mean(contacts))) < 0.1
+    assert far_mean[1.0] < -0.5 and far_mean[0.3] > 0.0
 
 
 @pytest.mark.parametrize("in_contact", [0, 1])

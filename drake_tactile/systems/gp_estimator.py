@@ -20,9 +20,10 @@ class GpSurfaceEstimator(LeafSystem):
     Every ``update_period`` (the paper: 0.2 s) it adds the contact point with
     target 0 when ``in_contact`` is set, and otherwise the tip centre with
     target 1 (free space); with ``tip_free_space_in_contact`` a contact also
-    adds the tip centre with target 1. The model lives in abstract state as a
-    cheap copy-on-write snapshot (see :meth:`GPImplicitSurface.copy`); readers of
-    ``gp_model`` must never mutate it.
+    adds the tip centre, with target ``tip_free_space_target``. The model
+    lives in abstract state as a cheap copy-on-write snapshot (see
+    :meth:`GPImplicitSurface.copy`); readers of ``gp_model`` must never
+    mutate it.
 
     Every ``surface_period`` it extracts the zero level set (marching cubes)
     and the uncertainty measure (8); ``uncertainty`` is NaN until a surface
@@ -125,7 +126,7 @@ class GpSurfaceEstimator(LeafSystem):
             points, targets = [self._contact_point.Eval(context)], [ON_SURFACE]
             if self._config.tip_free_space_in_contact:
                 points.append(tip)
-                targets.append(FREE_SPACE)
+                targets.append(float(self._config.tip_free_space_target))
         else:
             points, targets = [tip], [FREE_SPACE]
         points = np.reshape(points, (-1, 3))
