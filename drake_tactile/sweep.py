@@ -461,6 +461,8 @@ def run_case(case_dir: str) -> dict:
     """Runs the case in ``case_dir`` (its ``scenario.yaml``) and writes
     ``case.json``. An exception is recorded, not raised. Returns the status."""
     global _case_running
+    if _worker_stopping:
+        _exit_stopped_worker()
     case_dir = Path(case_dir)
     (case_dir / "case.json").unlink(missing_ok=True)
     start = time.perf_counter()
@@ -471,6 +473,10 @@ def run_case(case_dir: str) -> dict:
         run(scenario, case_dir, meshcat=None, progress=False)
     except Exception as e:
         status.update(status="failed", error=f"{type(e).__name__}: {first_line(e)}")
+    except KeyboardInterrupt:
+        if _worker_stopping:  # a sweep worker's Ctrl-C or SIGTERM
+            _exit_stopped_worker()
+        raise
     finally:
         _case_running = False
     status["wall_time_s"] = time.perf_counter() - start
@@ -545,12 +551,24 @@ def _stop_worker_run(signum, frame):
     stop reason); later ones are ignored so that the writing completes (on
     Ctrl-C in a terminal a worker gets SIGINT and then the sweep's SIGTERM)."""
     global _worker_stopping
-    if _worker_stopping or not _case_running:
-        return  # between cases the pool's shutdown ends the worker
+    first = not _worker_stopping
     _worker_stopping = True
+    if not first or not _case_running:
+        return  # between cases: run_case ends the worker before the next
     message = "SIGTERM" if signum == signal.SIGTERM else ""
     request_stop(message)  # in case this KeyboardInterrupt is lost
     raise KeyboardInterrupt(message)
+
+
+def _exit_stopped_worker() -> None:
+    """Ends a sweep worker that was stopped, once its case has written what
+    it learned. Left alone it would go on: the executor's worker loop
+    survives the KeyboardInterrupt and takes the next case queued for it,
+    also after the sweep itself has gone (seen 2026-12-22: after a PR2
+    sweep's SIGTERM its two workers ran the queued cases for 30 min)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(1)
 
 
 def _init_worker() -> None:

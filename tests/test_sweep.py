@@ -614,7 +614,10 @@ def test_sigterm_stops_a_parallel_sweep_at_once_and_keeps_what_it_learned(tmp_pa
     """SIGTERM reaches the sweep's own process only: it must stop its running
     cases too, not wait for them to reach their budget (50 m here, an hour
     each). Each writes a partial run.json with its stop reason and no
-    case.json (so a resume runs it again); the CLI says so on one line."""
+    case.json (so a resume runs it again); the CLI says so on one line. The
+    workers end with it: none goes on to the cases still queued (the
+    executor had queued one more per worker; before the fix its workers
+    ran those on after the sweep had gone)."""
     spec = _spec(
         tmp_path,
         """
@@ -623,7 +626,7 @@ scenario: sphere_greedy
 set: ["stop.max_travel=50"]
 objects:
   - {shape: sphere, radius: 0.12}
-seeds: [0, 1]
+seeds: [0, 1, 2, 3]
 strategies: [greedy]
 """,
     )
@@ -638,6 +641,15 @@ strategies: [greedy]
     )
     try:
         _stop_a_long_sweep(process, out)
+        # No worker left in the sweep's process group, and the queued
+        # cases never started.
+        deadline = time.monotonic() + 30
+        while _group_alive(process.pid):
+            assert time.monotonic() < deadline, "a worker outlived its sweep"
+            time.sleep(0.2)
+        for seed in (2, 3):
+            case = out / "cases" / f"sphere_greedy_s{seed}"
+            assert not (case / "tactile_log.csv").exists()
     finally:
         try:  # a failed test leaves no sweep or worker behind
             os.killpg(process.pid, signal.SIGKILL)
@@ -646,6 +658,19 @@ strategies: [greedy]
     report(out, progress=False)
     rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
     assert {r["status"] for r in rows.values()} == {"incomplete"}
+
+
+def _group_alive(pgid: int) -> bool:
+    """Whether a process of group ``pgid`` still runs (zombies do not count:
+    an orphan's exit status waits for an init that may not reap it)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            return True
+    return False
 
 
 def _stop_a_long_sweep(process, out):
