@@ -463,18 +463,38 @@ def test_estimator_adds_the_tip_centre_beside_each_contact_when_asked(target):
     assert estimator.GetOutputPort("num_points").Eval(context)[0] == 3
 
 
+def ring_readings(tip_radius_factor: float):
+    """(contact, tip centre) pairs round a 12 cm ring at three heights, the
+    tip centre at ``tip_radius_factor`` times the ring's radius."""
+    angles = np.linspace(0.0, 2.0 * math.pi, 60, endpoint=False)
+    outward = np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
+    return [
+        (0.12 * e + [0.0, 0.0, z], 0.12 * tip_radius_factor * e + [0.0, 0.0, z])
+        for z in (0.0, 0.02, 0.04)
+        for e in outward
+    ]
+
+
+def gp_from_readings(config: GpConfig, readings):
+    """The estimator's model after one in-contact tick per reading; checks
+    that the contacts lie on the zero level (within the noise)."""
+    estimator, simulator, context = estimator_sim(config)
+    for k, (contact, tip) in enumerate(readings):
+        fix_reading(estimator, context, 1, contact, tip)
+        simulator.AdvanceTo(0.2 * k + 0.1)
+    gp = estimator.GetOutputPort("gp_model").Eval(context)
+    contacts = np.array([c for c, _ in readings])
+    assert np.max(np.abs(gp.mean(contacts))) < 0.1
+    return gp
+
+
 def test_tip_centres_beside_contacts_tell_the_gp_the_inside_from_the_outside():
     """A band of contacts round a wall (the ball circling a bowl, 3 cm
     ball): from the contacts alone the GP mean stays near 0 inside the ring
     and 30 cm above it (no side is told, so a zero level wanders there);
     with each contact's tip centre at target 1 the ring's inside reads
     clearly inside and the space above clearly empty."""
-    angles = np.linspace(0.0, 2.0 * math.pi, 60, endpoint=False)
-    outward = np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
-    readings = []
-    for z in (0.0, 0.02, 0.04):
-        for e in outward:
-            readings.append((0.12 * e + [0.0, 0.0, z], 0.15 * e + [0.0, 0.0, z]))
+    readings = ring_readings(0.15 / 0.12)
     centre, above = np.zeros((1, 3)), np.array([[0.0, 0.0, 0.3]])
     means = {}
     for with_tips in (False, True):
@@ -483,16 +503,9 @@ def test_tip_centres_beside_contacts_tell_the_gp_the_inside_from_the_outside():
             surface_period=1e6,
             **_SMALL_WORKSPACE,
         )
-        estimator, simulator, context = estimator_sim(config)
-        for k, (contact, tip) in enumerate(readings):
-            fix_reading(estimator, context, 1, contact, tip)
-            simulator.AdvanceTo(0.2 * k + 0.1)
-        gp = estimator.GetOutputPort("gp_model").Eval(context)
+        gp = gp_from_readings(config, readings)
         assert gp.num_points == len(readings) * (2 if with_tips else 1)
         means[with_tips] = (gp.mean(centre)[0], gp.mean(above)[0])
-        # Either way the contacts lie on the zero level (within the noise).
-        contacts = np.array([c for c, _ in readings])
-        assert np.max(np.abs(gp.mean(contacts))) < 0.1
     assert abs(means[False][0]) < 0.35 and abs(means[False][1]) < 0.5
     assert means[True][0] < -1.0 and means[True][1] > 0.9
 
@@ -505,13 +518,7 @@ def test_a_lower_tip_target_shrinks_the_phantom_behind_a_wall_seen_from_inside()
     the tip's radius on outward. With target 0.3 the step is gentler and
     the mean is back above 0 (free) there, while the inside still reads
     free and the contacts stay on the zero level."""
-    angles = np.linspace(0.0, 2.0 * math.pi, 60, endpoint=False)
-    outward = np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
-    readings = [
-        (0.12 * e + [0.0, 0.0, z], 0.09 * e + [0.0, 0.0, z])
-        for z in (0.0, 0.02, 0.04)
-        for e in outward
-    ]
+    readings = ring_readings(0.09 / 0.12)
     far, inside = np.array([[0.6, 0.0, 0.02]]), np.array([[0.0, 0.0, 0.02]])
     far_mean = {}
     for target in (1.0, 0.3):
@@ -521,15 +528,9 @@ def test_a_lower_tip_target_shrinks_the_phantom_behind_a_wall_seen_from_inside()
             surface_period=1e6,
             **_SMALL_WORKSPACE,
         )
-        estimator, simulator, context = estimator_sim(config)
-        for k, (contact, tip) in enumerate(readings):
-            fix_reading(estimator, context, 1, contact, tip)
-            simulator.AdvanceTo(0.2 * k + 0.1)
-        gp = estimator.GetOutputPort("gp_model").Eval(context)
+        gp = gp_from_readings(config, readings)
         far_mean[target] = gp.mean(far)[0]
         assert gp.mean(inside)[0] > 0.5
-        contacts = np.array([c for c, _ in readings])
-        assert np.max(np.abs(gp.mean(contacts))) < 0.1
     assert far_mean[1.0] < -0.5 and far_mean[0.3] > 0.0
 
 
@@ -1597,11 +1598,12 @@ def test_surface_visualizer_draws_into_meshcat(meshcat):
     assert not meshcat.HasPath(f"{PREFIX}/path/00001")
 
 
-@pytest.mark.parametrize("beta", [0.0, 0.5, 1.0])
-def test_task_space_blends_the_measured_contact_normal(beta):
-    """measured_normal_weight mixes the contact force direction into n_F."""
+def measured_normal_sim(config, force, contact_point=None):
+    """One t = 0 update of a TaskSpaceController at the nominal pose over
+    the hemisphere GP, in contact with ``force``; returns the plant, spec,
+    GP, tip centre and the ``surface_normal`` output. ``contact_point`` is
+    a function of the tip centre."""
     plant, spec, _ = cylinder_plant(tip=_TIP)
-    config = ControllerConfig(measured_normal_weight=beta)
     controller = TaskSpaceController(
         plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
     )
@@ -1615,11 +1617,22 @@ def test_task_space_blends_the_measured_contact_normal(beta):
     controller.GetInputPort("gp_model").FixValue(context, AbstractValue.Make(gp))
     controller.GetInputPort("has_surface").FixValue(context, [1.0])
     controller.GetInputPort("direction").FixValue(context, np.zeros(3))
-    force = np.array([0.0, 0.0, 3.0])  # the object pushes the tip straight up
     controller.GetInputPort("contact_force").FixValue(context, force)
+    x, _ = tip_jacobian(plant, spec, q)
+    if contact_point is not None:
+        controller.GetInputPort("contact_point").FixValue(
+            context, contact_point(x, spec)
+        )
     simulator.AdvanceTo(0.005)
     n = np.array(controller.GetOutputPort("surface_normal").Eval(context))
-    x, _ = tip_jacobian(plant, spec, q)
+    return gp, x, n
+
+
+@pytest.mark.parametrize("beta", [0.0, 0.5, 1.0])
+def test_task_space_blends_the_measured_contact_normal(beta):
+    """measured_normal_weight mixes the contact force direction into n_F."""
+    force = np.array([0.0, 0.0, 3.0])  # the object pushes the tip straight up
+    gp, x, n = measured_normal_sim(ControllerConfig(measured_normal_weight=beta), force)
     n_gp = gp.normal(x)[0]
     expected = (1 - beta) * n_gp + beta * force / 3.0
     np.testing.assert_allclose(n, expected / np.linalg.norm(expected), atol=1e-12)
@@ -1631,33 +1644,11 @@ def test_task_space_reads_the_measured_normal_from_its_source(source):
     contact point straight below the tip: with ``measured_normal_source``
     "contact_point" the blended normal uses the point's direction, which
     is the true one, and ignores the force's."""
-    plant, spec, _ = cylinder_plant(tip=_TIP)
-    beta = 1.0
-    config = ControllerConfig(
-        measured_normal_weight=beta, measured_normal_source=source
-    )
-    controller = TaskSpaceController(
-        plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]
-    )
-    simulator = Simulator(controller)
-    context = simulator.get_mutable_context()
-    q = spec.q_nominal.copy()
-    controller.GetInputPort("robot_state").FixValue(
-        context, np.concatenate([q, np.zeros(6)])
-    )
-    controller.GetInputPort("gp_model").FixValue(
-        context, AbstractValue.Make(hemisphere_gp())
-    )
-    controller.GetInputPort("has_surface").FixValue(context, [1.0])
-    controller.GetInputPort("direction").FixValue(context, np.zeros(3))
+    config = ControllerConfig(measured_normal_weight=1.0, measured_normal_source=source)
     force = 3.0 * np.array([-0.3, 0.0, 1.0])
-    controller.GetInputPort("contact_force").FixValue(context, force)
-    x, _ = tip_jacobian(plant, spec, q)
-    controller.GetInputPort("contact_point").FixValue(
-        context, x - spec.tip_radius * np.array([0.0, 0.0, 1.0])
+    _, _, n = measured_normal_sim(
+        config, force, lambda x, spec: x - spec.tip_radius * np.array([0, 0, 1.0])
     )
-    simulator.AdvanceTo(0.005)
-    n = np.array(controller.GetOutputPort("surface_normal").Eval(context))
     expected = force / np.linalg.norm(force) if source == "force" else [0.0, 0.0, 1.0]
     np.testing.assert_allclose(n, expected, atol=1e-12)
 
