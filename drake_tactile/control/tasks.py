@@ -236,8 +236,8 @@ def measured_contact_normal(
     the tip sphere of radius r. Given the sensor's ``contact_point`` p
     instead, the normal is ``m = unit(x - p)`` and ``p_c = p``: for a sphere
     that is the surface normal, whatever the friction, while the force leans
-    back against the sliding by up to atan(mu). Out of contact the normal continues as
-    ``m = unit(x - p_c)`` from the last contact point: at lift-off that is
+    back against the sliding by up to atan(mu). Out of contact the normal
+    continues as ``m = unit(x - p_c)`` from the last contact point: at lift-off that is
     the last force direction (no jump), and afterwards the contact push
     along -n (11) heads back to where the object was last felt, round an
     edge the tip slid off, instead of along a GP normal extrapolated past

@@ -45,8 +45,9 @@ class TaskSpaceController(LeafSystem):
     tasks): in contact (force above ``contact_threshold``) the contact
     force's direction, or with ``measured_normal_source`` "contact_point"
     the direction from the sensor's ``contact_point`` to the tip centre,
-    which friction does not tilt; after lift-off, with ``lost_contact_normal``, the
-    direction from the last measured contact point to the tip centre
+    which friction does not tilt; after lift-off, with
+    ``lost_contact_normal``, the direction from the last measured contact
+    point to the tip centre
     (``tasks.measured_contact_normal``), so m does not jump at lift-off and
     the push heads back to where the object was last felt. With
     ``slide_along_height_limits`` the strategy's direction loses its part
@@ -160,6 +161,7 @@ class TaskSpaceController(LeafSystem):
                     contact_point=(
                         self._contact_point.Eval(context)
                         if c.measured_normal_source == "contact_point"
+                        and force > self._contact_threshold
                         else None
                     ),
                 )
