@@ -38,6 +38,14 @@ strategy:
   z_limit: 0.56
   z_penalty: 100.0
 controller:
+  # Contact-keeping velocity reference (11), 7 cm/s instead of the default
+  # 5: a larger pressing demand (the limit-force law still caps the force)
+  # brings the ball straight back after the light touches that cost
+  # contact. Chosen on sweeps/robust_pr2.yaml (26 cases, 2026-12-22): all
+  # three criteria in 18 of 26 with 0.07, 17 with 0.06 and with 0.05;
+  # contact >= 90 % in 23, 20 and 19; 0.03 lost contact (docs/decisions.md,
+  # "The push's speed on the PR2").
+  push_speed: 0.07
   # Blend the measured contact-force direction into the task normal: the GP
   # normal near the thin rim is poor. Measured (3 m): with 0.5 and the
   # shorter step the ball stayed on the outer wall (without: it climbed
