@@ -41,10 +41,10 @@ controller:
   # Contact-keeping velocity reference (11), 7 cm/s instead of the default
   # 5: a larger pressing demand (the limit-force law still caps the force)
   # brings the ball straight back after the light touches that cost
-  # contact. Chosen on sweeps/robust_pr2.yaml (26 cases, 2026-12-22): all
-  # three criteria in 18 of 26 with 0.07, 17 with 0.06 and with 0.05;
-  # contact >= 90 % in 23, 20 and 19; 0.03 lost contact (docs/decisions.md,
-  # "The push's speed on the PR2").
+  # contact. Chosen on sweeps/robust_pr2.yaml (26 cases, 2026-12-22, with
+  # the limit-force gain 40): all three criteria in 18 of 26 with 0.07, 17
+  # with 0.06 and with 0.05; contact >= 90 % in 23, 20 and 19; 0.03 lost
+  # contact (docs/decisions.md, "The push's speed on the PR2").
   push_speed: 0.07
   # Blend the measured contact-force direction into the task normal: the GP
   # normal near the thin rim is poor. Measured (3 m): with 0.5 and the
@@ -60,11 +60,13 @@ controller:
   # wall through the height band onto the table (9.8 N at 1.2 s); with 0.8
   # (greedy, 150 s): max 6.5 N, contact 97 %, ball kept on the outer wall.
   compliance: 0.8
-  # Proportional part of the limit-force law, twice the default: the arm is
-  # heavier than the cylinder robot. Measured (3 m, one run): max force
-  # 6.5 -> 4.6 N, contact 97 -> 95 %, final U 0.096 -> 0.017, Hausdorff
-  # above z_limit 13.8 -> 11.1 cm, 764 -> 501 points.
-  limit_force_proportional_gain: 40.0
+  # Proportional part of the limit-force law (N of pull per N above the
+  # limit). First 40 for the heavier arm (3 m on the tuned bowl, one run:
+  # max force 6.5 -> 4.6 N); 50 with the 7 cm/s push, chosen on
+  # sweeps/robust_pr2.yaml (2026-12-22): all three criteria in 20 of 26
+  # against 18 with 40, the force criterion in 23 against 22, the pot's
+  # five cases all within 1.5x the limit (docs/decisions.md).
+  limit_force_proportional_gain: 50.0
   # The options for objects it has not seen (docs/controller.md section 7):
   # a 1 kHz wall at the height limits, the push back to the last contact
   # after lift-off, and the strategy's step and the push levelled at the

@@ -46,7 +46,7 @@ controller:
   measured_normal_weight: 0.5
   max_step: 0.02
   compliance: 0.8
-  limit_force_proportional_gain: 40.0
+  limit_force_proportional_gain: 50.0
   height_wall_stiffness: 2000.0
   height_wall_damping: 50.0
   lost_contact_normal: true

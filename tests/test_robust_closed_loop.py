@@ -6,7 +6,8 @@
 - The PR2 with its shipped, object-agnostic set (pr2_bowl_greedy: start,
   height limits and extraction box from the table and the arm's reach; the
   height wall, the lost-contact normal, sliding along the limits, the tip
-  centres beside the contacts, the 7 cm/s push) in sweeps/robust_pr2.yaml: a salad bowl
+  centres beside the contacts, the 7 cm/s push) in sweeps/robust_pr2.yaml: a
+  salad bowl
   27.6 x 8.2 cm (bowl 2 of the sweep scaled 0.92), moved and turned (case
   salad_bowl2_greedy_s2).
 """
@@ -63,8 +64,9 @@ def test_pr2_on_an_unseen_bowl_with_nothing_taken_from_it(tmp_path):
     # (2026-12-21, ac5bcb3, the AMD machine, with the tip centres beside
     # the contacts, which keep those sheets away): contact 93.9 %, 3.53 N,
     # U 2.99 -> 0.086, 41 s simulated; so the bound is the sweep's 5x.
-    # Measured (2026-12-22, the AMD machine, the push at 7 cm/s): contact
-    # 97.9 %, 3.87 N, U 2.87 -> 0.068, 40 s simulated.
+    # Measured (2026-12-22, the AMD machine, the push at 7 cm/s and the
+    # limit-force gain 50): contact 97.0 %, 3.64 N, U 2.87 -> 0.075, 40 s
+    # simulated.
     assert scenario.gp.tip_free_space_in_contact
     assert summary["contact_fraction"] >= 0.9
     assert summary["max_contact_force_n"] <= 1.5 * limit
