@@ -6,10 +6,9 @@
 - The PR2 with its shipped, object-agnostic set (pr2_bowl_greedy: start,
   height limits and extraction box from the table and the arm's reach; the
   height wall, the lost-contact normal, sliding along the limits, the tip
-  centres beside the contacts, the 7 cm/s push) in sweeps/robust_pr2.yaml: a
-  salad bowl
-  27.6 x 8.2 cm (bowl 2 of the sweep scaled 0.92), moved and turned (case
-  salad_bowl2_greedy_s2).
+  centres beside the contacts, the 7 cm/s push and limit-force gain 50) in
+  sweeps/robust_pr2.yaml: a salad bowl 27.6 x 8.2 cm (bowl 2 of the sweep
+  scaled 0.92), moved and turned (case salad_bowl2_greedy_s2).
 """
 
 import pytest
