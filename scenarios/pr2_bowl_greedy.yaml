@@ -39,8 +39,8 @@ strategy:
   z_penalty: 100.0
 controller:
   # Contact-keeping velocity reference (11), 7 cm/s instead of the default
-  # 5: a larger pressing demand (the limit-force law still caps the force)
-  # brings the ball straight back after the light touches that cost
+  # 5: a larger pressing demand (the limit-force law still caps the force),
+  # meant to bring the ball back sooner after the light touches that cost
   # contact. Chosen on sweeps/robust_pr2.yaml (26 cases, 2026-12-22, with
   # the limit-force gain 40): all three criteria in 18 of 26 with 0.07, 17
   # with 0.06 and with 0.05; contact >= 90 % in 23, 20 and 19; 0.03 lost
