@@ -1,5 +1,6 @@
 """Scenario loading: shipped files, overrides, and clear errors."""
 
+import dataclasses as dc
 import subprocess
 import sys
 from pathlib import Path
@@ -191,3 +192,17 @@ def test_no_model_refers_to_drake_models():
                 if "package://drake_models" in path.read_text(errors="ignore"):
                     offenders.append(str(path.relative_to(ROOT)))
     assert offenders == []
+
+
+def test_the_pr2s_object_agnostic_scenarios_share_one_parameter_set():
+    """Issue 12 asks for one set of parameters per robot: the PR2's
+    scenarios for objects it has not seen (the greedy flagship and the pot's
+    normal finding) differ only in the object, the strategy and the budget,
+    not in what the robot, its sensor, its controller or its GP do."""
+    greedy = load_scenario("pr2_bowl_greedy")
+    pot = load_scenario("pr2_pot_normal_finding")
+    for section in ("robot", "sensor", "controller", "gp"):
+        assert dc.asdict(getattr(greedy, section)) == dc.asdict(
+            getattr(pot, section)
+        ), section
+    assert greedy.object != pot.object

@@ -463,13 +463,14 @@ def test_estimator_adds_the_tip_centre_beside_each_contact_when_asked(target):
     assert estimator.GetOutputPort("num_points").Eval(context)[0] == 3
 
 
-def ring_readings(tip_radius_factor: float):
-    """(contact, tip centre) pairs round a 12 cm ring at three heights, the
-    tip centre at ``tip_radius_factor`` times the ring's radius."""
+def ring_readings(tip_ratio: float):
+    """(contact, tip centre) pairs round a 12 cm ring at three heights, each
+    tip centre at ``tip_ratio`` times the ring's radius from its axis (> 1:
+    touched from outside, < 1: from inside)."""
     angles = np.linspace(0.0, 2.0 * math.pi, 60, endpoint=False)
     outward = np.array([[math.cos(a), math.sin(a), 0.0] for a in angles])
     return [
-        (0.12 * e + [0.0, 0.0, z], 0.12 * tip_radius_factor * e + [0.0, 0.0, z])
+        (0.12 * e + [0.0, 0.0, z], 0.12 * tip_ratio * e + [0.0, 0.0, z])
         for z in (0.0, 0.02, 0.04)
         for e in outward
     ]
@@ -1600,9 +1601,9 @@ def test_surface_visualizer_draws_into_meshcat(meshcat):
 
 def measured_normal_sim(config, force, contact_point=None):
     """One t = 0 update of a TaskSpaceController at the nominal pose over
-    the hemisphere GP, in contact with ``force``; returns the plant, spec,
-    GP, tip centre and the ``surface_normal`` output. ``contact_point`` is
-    a function of the tip centre."""
+    the hemisphere GP, in contact with ``force``; returns the GP, the tip
+    centre and the ``surface_normal`` output. ``contact_point``, if given,
+    maps (tip centre, spec) to the sensor's contact point."""
     plant, spec, _ = cylinder_plant(tip=_TIP)
     controller = TaskSpaceController(
         plant=plant, spec=spec, config=config, approach_direction=[0.0, 1.0, 0.0]

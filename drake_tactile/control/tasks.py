@@ -237,11 +237,11 @@ def measured_contact_normal(
     instead, the normal is ``m = unit(x - p)`` and ``p_c = p``: for a sphere
     that is the surface normal, whatever the friction, while the force leans
     back against the sliding by up to atan(mu). Out of contact the normal
-    continues as ``m = unit(x - p_c)`` from the last contact point: at lift-off that is
-    the last force direction (no jump), and afterwards the contact push
-    along -n (11) heads back to where the object was last felt, round an
-    edge the tip slid off, instead of along a GP normal extrapolated past
-    it. Returns ``(m, p_c)`` (p_c the point to keep), or
+    continues as ``m = unit(x - p_c)`` from the last contact point: at
+    lift-off that is the last force direction (no jump), and afterwards the
+    contact push along -n (11) heads back to where the object was last
+    felt, round an edge the tip slid off, instead of along a GP normal
+    extrapolated past it. Returns ``(m, p_c)`` (p_c the point to keep), or
     ``(None, last_contact)`` before any contact or with the tip at p_c.
     """
     f = np.asarray(force, dtype=float).reshape(3)

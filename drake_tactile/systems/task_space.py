@@ -47,9 +47,9 @@ class TaskSpaceController(LeafSystem):
     the direction from the sensor's ``contact_point`` to the tip centre,
     which friction does not tilt; after lift-off, with
     ``lost_contact_normal``, the direction from the last measured contact
-    point to the tip centre
-    (``tasks.measured_contact_normal``), so m does not jump at lift-off and
-    the push heads back to where the object was last felt. With
+    point to the tip centre (``tasks.measured_contact_normal``), so m does
+    not jump at lift-off and the push heads back to where the object was
+    last felt. With
     ``slide_along_height_limits`` the strategy's direction loses its part
     into a height limit inside the limit's band; with
     ``level_push_at_height_limits`` the tasks' normal does too, so the push
