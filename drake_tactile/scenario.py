@@ -207,6 +207,10 @@ class ControllerConfig:
     push_speed: float = 0.05
     # Weight of the contact-keeping velocity task [-].
     push_weight: float = 1.0
+    # IK weight that holds the tip's normal coordinate where it is in the
+    # position system (18) [-]; 0 leaves the normal free, the paper's (14)
+    # (tasks.contact_velocity_task, docs/controller.md).
+    normal_hold_weight: float = 0.0
     # Tangent-plane stiffness k of eq. (14) [-] (task importance).
     tangent_stiffness: float = 1.0
     # Tangent-plane damping weight [-].
@@ -586,6 +590,7 @@ def validate_scenario(s: Scenario) -> None:
         "than the limit task's two 1 cm bands",
     )
     for key in (
+        "normal_hold_weight",
         "height_wall_stiffness",
         "height_wall_damping",
         "joint_limit_wall_band",

@@ -380,6 +380,37 @@ def test_exploration_tasks_move_tangentially_and_push_along_normal():
     assert t[:2] @ (Jp @ qdot_star) == pytest.approx(0.0, abs=1e-6)
 
 
+def test_normal_hold_keeps_the_tip_on_its_normal_coordinate_in_the_position_solve():
+    # A planar 3-joint arm: tangent position, orientation (the joint-angle
+    # sum, like the PR2's pointing task) and the normal make three rows.
+    # Left free, the normal takes whatever the orientation pull and the weak
+    # posture leave; held, the position system is square and q* solves it.
+    q0 = np.array([0.2, 0.9, -0.4])
+    x, J = arm_position(q0), arm_jacobian(q0)
+    n = np.array([0.6, 0.8, 0.0])
+    t = np.array([-0.8, 0.6, 0.0])
+    turn = 0.2  # the orientation task's pull [rad]
+    orientation = Task(np.ones((1, 3)), [0.0], [turn], None, [[0.05]], [[0.0]])
+    tangent = tangent_position_task(x, J, n, x, k_p=1.0, k_d=1.0)
+    posture = posture_task(q0, q0, 1e-6, 1e-6)
+
+    def normal_offset(hold_weight):
+        contact = contact_velocity_task(x, J, n, 0.02, 1.0, hold_weight=hold_weight)
+        q_star, _ = solve_ik([tangent, contact, orientation, posture], q0)
+        return q_star - q0, contact
+
+    free, contact = normal_offset(0.0)
+    assert contact.position_ref is None
+    assert abs(n @ (J @ free)) > 0.01  # the pull leaks into the normal
+    held, contact = normal_offset(1.0)
+    np.testing.assert_allclose(contact.position_ref, contact.value)
+    np.testing.assert_allclose(contact.stiffness, [[1.0]])
+    rows = np.vstack([t @ J, n @ J, np.ones(3)])
+    np.testing.assert_allclose(held, np.linalg.solve(rows, [0, 0, turn]), rtol=1e-3)
+    with pytest.raises(ValueError, match="hold_weight"):
+        contact_velocity_task(x, J, n, 0.02, 1.0, hold_weight=-1.0)
+
+
 def test_solve_ik_raises_without_posture_task():
     q0 = np.zeros(3)
     J = arm_jacobian(np.array([0.2, 0.9, -0.4]))

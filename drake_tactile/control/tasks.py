@@ -359,6 +359,7 @@ def contact_velocity_task(
     n: np.ndarray,
     push_speed: float,
     weight: float,
+    hold_weight: float = 0.0,
 ) -> Task:
     """Maintaining contact, eq. (11): ``y = -n^T x``, velocity reference only.
 
@@ -369,20 +370,32 @@ def contact_velocity_task(
         push_speed: ``ydot_ref`` [m/s]; positive moves the tip along ``-n``,
             toward the object (the paper's recovery behaviour off-surface).
         weight: ``K_d`` (scalar) of this 1-D task.
+        hold_weight: ``K_p`` (scalar) of a position part ``y_ref = y(q0)``
+            that holds the tip's normal coordinate where it is in (18)
+            (default 0: no position part).
 
     The normal is held constant over one control step, so the Jacobian is
-    ``-n^T J_pos`` (1, n); the term ``-x^T dn/dx J_pos`` is dropped. The task
-    has no position part (``K_p = 0``, no ``y_ref``): the normal direction
-    is left free in (18), as the zero eigenvalue of (14) intends.
+    ``-n^T J_pos`` (1, n); the term ``-x^T dn/dx J_pos`` is dropped. By
+    default the task has no position part (``K_p = 0``, no ``y_ref``): the
+    normal direction is left free in (18), as the zero eigenvalue of (14)
+    intends. Free, it is decided by whatever other task reaches it: on the
+    PR2 the pointing task, against the weak posture regulariser, moved q*
+    5-19 cm along n and back between consecutive IK steps
+    (docs/controller.md). ``hold_weight > 0`` pins it to the tip's current
+    normal coordinate, so q* moves the tip along the tangent plane only
+    and the push lives in qdot* (19) alone.
     """
+    if not hold_weight >= 0.0:
+        raise ValueError("hold_weight must be >= 0")
     n = _unit(n)
     x = np.asarray(x, dtype=float).reshape(3)
+    value = np.array([-(n @ x)])
     return Task(
         jacobian=-(n @ np.asarray(J_pos, dtype=float)).reshape(1, -1),
-        value=np.array([-(n @ x)]),
-        position_ref=None,
+        value=value,
+        position_ref=value if hold_weight > 0.0 else None,
         velocity_ref=np.array([float(push_speed)]),
-        stiffness=np.zeros((1, 1)),
+        stiffness=np.array([[float(hold_weight)]]),
         damping=np.array([[float(weight)]]),
     )
 

@@ -195,7 +195,9 @@ class TaskSpaceController(LeafSystem):
             n_compliance = n
 
         tasks = [
-            contact_velocity_task(x, Jc, n, c.push_speed, c.push_weight),
+            contact_velocity_task(
+                x, Jc, n, c.push_speed, c.push_weight, c.normal_hold_weight
+            ),
             tangent_position_task(
                 x,
                 Jc,
