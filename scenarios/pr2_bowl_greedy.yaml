@@ -46,6 +46,15 @@ controller:
   # with 0.06 and with 0.05; contact >= 90 % in 23, 20 and 19; 0.03 lost
   # contact (docs/decisions.md, "The push's speed on the PR2").
   push_speed: 0.07
+  # Hold the ball's coordinate along n where it is in the IK's position
+  # solve (18) (tasks.contact_velocity_task): left free, as in the paper,
+  # the pointing task's pull against the weak posture regulariser moved
+  # the reference q* 5-19 cm along n and back between consecutive IK steps,
+  # and the ball met the object at 20 cm/s (traced; docs/decisions.md,
+  # "Holding the ball's normal coordinate in the position solve"). On
+  # sweeps/robust_pr2.yaml (2026-12-22): all three criteria in 23 of 26
+  # against 20, worst force 3.80 N against 7.00 N, contact >= 90 % in all.
+  normal_hold_weight: 1.0
   # Blend the measured contact-force direction into the task normal: the GP
   # normal near the thin rim is poor. Measured (3 m): with 0.5 and the
   # shorter step the ball stayed on the outer wall (without: it climbed

@@ -43,6 +43,7 @@ controller:
   # pr2_bowl_greedy's gains and its options for objects it has not seen
   # (docs/controller.md section 7).
   push_speed: 0.07
+  normal_hold_weight: 1.0
   measured_normal_weight: 0.5
   max_step: 0.02
   compliance: 0.8

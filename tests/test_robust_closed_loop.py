@@ -6,7 +6,8 @@
 - The PR2 with its shipped, object-agnostic set (pr2_bowl_greedy: start,
   height limits and extraction box from the table and the arm's reach; the
   height wall, the lost-contact normal, sliding along the limits, the tip
-  centres beside the contacts, the 7 cm/s push and limit-force gain 50) in
+  centres beside the contacts, the 7 cm/s push, limit-force gain 50 and
+  the normal hold) in
   sweeps/robust_pr2.yaml: a salad bowl 27.6 x 8.2 cm (bowl 2 of the sweep
   scaled 0.92), moved and turned (case salad_bowl2_greedy_s2).
 """
@@ -65,7 +66,8 @@ def test_pr2_on_an_unseen_bowl_with_nothing_taken_from_it(tmp_path):
     # U 2.99 -> 0.086, 41 s simulated; so the bound is the sweep's 5x.
     # Measured (2026-12-22, the AMD machine, the push at 7 cm/s and the
     # limit-force gain 50): contact 97.0 %, 3.64 N, U 2.87 -> 0.075, 40 s
-    # simulated.
+    # simulated. With the normal hold as well (same day): contact 98.6 %,
+    # 3.15 N, U 2.93 -> 0.321, 45 s simulated.
     assert scenario.gp.tip_free_space_in_contact
     assert summary["contact_fraction"] >= 0.9
     assert summary["max_contact_force_n"] <= 1.5 * limit
