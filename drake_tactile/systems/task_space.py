@@ -32,7 +32,9 @@ class TaskSpaceController(LeafSystem):
     Tasks, all parameterised by the GP normal n_F evaluated at the tip at
     100 Hz:
 
-    - contact keeping (11): velocity ``push_speed`` along -n_F;
+    - contact keeping (11): velocity ``push_speed`` along -n_F (with
+      ``normal_hold_weight`` > 0 its position part also holds the tip's
+      normal coordinate where it is in (18));
     - tangent-plane position task (12)-(14) toward the projected reference
       (16) x + P_n (g d), where d is the strategy's direction and the force
       gate g = clip(|F| / gate_force, 0, 1) shortens the sideways step when
