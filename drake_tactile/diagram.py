@@ -263,9 +263,14 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
                     for i in plant.GetJointActuatorIndices()
                 ],
                 period=scenario.time_step,
+                joint_damping=spec.plant_joint_damping,
+                actuation_matrix=plant.MakeActuationMatrix(),
+                num_positions=plant.num_positions(),
             ),
         )
         connect(joint.GetOutputPort("actuation"), effort.GetInputPort("actuation"))
+        if spec.plant_joint_damping is not None:
+            connect(plant.get_state_output_port(), effort.GetInputPort("robot_state"))
     connect(sensor.GetOutputPort("tip_position"), monitor.GetInputPort("tip_position"))
     connect(
         sensor.GetOutputPort("contact_force"), monitor.GetInputPort("contact_force")

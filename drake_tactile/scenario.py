@@ -237,6 +237,13 @@ class ControllerConfig:
     kd_translation: float = 100.0
     kp_rotation: float = 20.0
     kd_rotation: float = 1.0
+    # Apply the joint damping Kd (qdot* - qdot) of (20) in two parts: Kd
+    # qdot* from the 1 kHz controller and -Kd qdot as the plant's joint
+    # damping, which Drake's discrete solver integrates implicitly; False:
+    # the controller applies both from the step's starting velocity. Cylinder
+    # robot only: its wrist's roll-yaw mode near gimbal lock is light enough
+    # (kd dt / I > 2) for the explicit damping to amplify (docs/reliability.md).
+    implicit_joint_damping: bool = False
     # Compliance weight gamma of eq. (22) [-].
     compliance: float = 1.0
     # How the compliance acts: "joint" is the paper's P Kp P, (21)-(23);
@@ -598,6 +605,10 @@ def validate_scenario(s: Scenario) -> None:
         "joint_limit_wall_damping",
     ):
         _nonnegative(getattr(s.controller, key), f"controller.{key}")
+    _check(
+        not s.controller.implicit_joint_damping or s.robot.kind == "cylinder",
+        "controller.implicit_joint_damping is available for the cylinder robot only",
+    )
     _nonnegative(s.sensor.contact_confirm_time, "sensor.contact_confirm_time")
     _nonnegative(s.sensor.hold_missing_time, "sensor.hold_missing_time")
     _validate_faults(s.faults)

@@ -107,6 +107,18 @@ def test_bad_values_are_refused_before_any_output(
     _assert_refused(code, err, out, fragment)
 
 
+def test_implicit_joint_damping_on_the_pr2_is_refused(tmp_path, capsys):
+    code, err, out = _explore(
+        tmp_path,
+        capsys,
+        "--scenario",
+        "pr2_bowl_greedy",
+        "--set",
+        "controller.implicit_joint_damping=true",
+    )
+    _assert_refused(code, err, out, "implicit_joint_damping is available for the")
+
+
 def test_zero_desired_normal_is_refused(tmp_path, capsys):
     code, err, out = _explore(
         tmp_path,

@@ -22,6 +22,7 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput
 
 from drake_tactile.acquisition import NormalFindingAcquisition, VarianceAcquisition
 from drake_tactile.control.limit_force import LimitForceConfig
@@ -45,7 +46,7 @@ from drake_tactile.strategies import (
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
-from drake_tactile.systems.monitor import ExplorationMonitor
+from drake_tactile.systems.monitor import EffortMonitor, ExplorationMonitor
 from drake_tactile.systems.strategy import ExplorationStrategy
 from drake_tactile.systems.tactile_sensor import add_tactile_sensor
 from drake_tactile.systems.task_space import TaskSpaceController
@@ -1324,6 +1325,118 @@ def test_joint_controller_holds_the_robot_against_gravity():
     simulator.AdvanceTo(1.0)
     x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context))
     np.testing.assert_allclose(x, x0, atol=1e-9)
+
+
+def wrist_spin(implicit: bool, duration: float = 0.05):
+    """The cylinder robot alone, its PD holding a pose with the pitch at
+    1.32 rad (76 deg, near the roll-pitch-yaw gimbal lock), started with
+    roll and yaw turning at +-0.2 rad/s (the mode in which they cancel at
+    the tool). Returns the wrist speeds (3, steps) and commanded wrist
+    torques (3, steps), one column per 1 ms."""
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(time_step=1e-3))
+    scenario = cylinder_scenario()
+    scenario.controller.implicit_joint_damping = implicit
+    handles = add_cylinder_robot(plant, scenario)
+    plant.Finalize()
+    spec = cylinder_robot_spec(plant, scenario, handles)
+    controller = builder.AddSystem(joint_controller(plant, spec, scenario.controller))
+    builder.Connect(
+        plant.get_state_output_port(), controller.GetInputPort("robot_state")
+    )
+    builder.Connect(
+        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
+    )
+    for port in ("desired_state", "surface_normal", "contact_force"):
+        builder.ExportInput(controller.GetInputPort(port), port)
+    states = LogVectorOutput(plant.get_state_output_port(), builder, 1e-3)
+    torques = LogVectorOutput(controller.GetOutputPort("actuation"), builder, 1e-3)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    q0 = spec.q_nominal.copy()
+    q0[4] = 1.32
+    v0 = np.r_[0.0, 0.0, 0.0, 0.2, 0.0, -0.2]
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v0)
+    diagram.GetInputPort("desired_state").FixValue(context, np.r_[q0, np.zeros(6)])
+    diagram.GetInputPort("surface_normal").FixValue(context, [0.0, 0.0, 1.0])
+    diagram.GetInputPort("contact_force").FixValue(context, np.zeros(3))
+    simulator.AdvanceTo(duration)
+    return states.FindLog(context).data()[9:12], torques.FindLog(context).data()[3:6]
+
+
+def test_explicit_wrist_damping_spins_up_near_gimbal_lock():
+    """Kd = 1 N m s/rad applied from the step's starting velocity on a mode
+    of effective inertia ~3e-4 kg m^2: kd dt / I > 2, so the damping
+    amplifies the roll-yaw spin about 2x per step until the commanded
+    torque passes the 50 N m effort limit (docs/reliability.md)."""
+    speeds, torques = wrist_spin(implicit=False, duration=0.01)
+    assert np.abs(speeds[:, 8]).max() > 100 * 0.2
+    assert np.abs(torques).max() > 50.0
+
+
+def test_implicit_joint_damping_damps_the_wrist_near_gimbal_lock():
+    """The same start with the damping in the plant's joint model, which
+    the discrete solver integrates implicitly: the spin decays and the
+    controller commands only the stiffness and gravity torques."""
+    speeds, torques = wrist_spin(implicit=True)
+    assert np.abs(speeds[:, 2]).max() < 0.2
+    assert np.abs(speeds[:, -1]).max() < 0.01
+    assert np.abs(torques).max() < 0.01
+
+
+def test_implicit_joint_damping_keeps_only_the_reference_damping_in_the_pd():
+    """(20) split: the controller applies Kd qdot*, the plant -Kd qdot."""
+    plant = MultibodyPlant(time_step=1e-3)
+    scenario = cylinder_scenario()
+    scenario.controller.implicit_joint_damping = True
+    handles = add_cylinder_robot(plant, scenario)
+    plant.Finalize()
+    spec = cylinder_robot_spec(plant, scenario, handles)
+    c = scenario.controller
+    kd = np.r_[[c.kd_translation] * 3, [c.kd_rotation] * 3]
+    context = plant.CreateDefaultContext()
+    damping = np.concatenate(
+        [plant.get_joint(i).GetDampingVector(context) for i in plant.GetJointIndices()]
+    )
+    np.testing.assert_array_equal(damping, kd)
+    np.testing.assert_array_equal(spec.plant_joint_damping, kd)
+    np.testing.assert_array_equal(spec.kd, kd)
+    controller = joint_controller(plant, spec, c)
+    ctx = controller.CreateDefaultContext()
+    q = spec.q_nominal
+    v = np.r_[0.01, -0.02, 0.03, 0.1, -0.2, 0.3]
+    qdot_star = np.r_[0.05, 0.0, -0.05, 0.0, 0.1, 0.0]
+    controller.GetInputPort("robot_state").FixValue(ctx, np.r_[q, v])
+    controller.GetInputPort("desired_state").FixValue(ctx, np.r_[q, qdot_star])
+    controller.GetInputPort("surface_normal").FixValue(ctx, [0.0, 0.0, 1.0])
+    controller.GetInputPort("contact_force").FixValue(ctx, np.zeros(3))
+    u = np.array(controller.GetOutputPort("actuation").Eval(ctx))
+    u[2] -= MASS_BELOW_Z_JOINT * G
+    np.testing.assert_allclose(u, kd * qdot_star, rtol=1e-12, atol=1e-12)
+
+
+def test_effort_monitor_counts_the_plants_joint_damping_as_the_controllers():
+    limits = np.array([10.0, 5.0])
+    B = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])  # 3 velocities, 2 motors
+    damping = np.array([2.0, 7.0, 4.0])
+    monitor = EffortMonitor(
+        effort_limits=limits,
+        period=1e-3,
+        joint_damping=damping,
+        actuation_matrix=B,
+        num_positions=4,
+    )
+    context = monitor.CreateDefaultContext()
+    u = np.array([1.0, -1.0])
+    v = np.array([0.5, 100.0, 0.5])
+    monitor.GetInputPort("actuation").FixValue(context, u)
+    monitor.GetInputPort("robot_state").FixValue(context, np.r_[np.zeros(4), v])
+    updated = monitor.EvalUniquePeriodicDiscreteUpdate(context)
+    # Motor 0: |1 - 2 * 0.5| / 10 = 0; motor 1: |-1 - 4 * 0.5| / 5 = 0.6.
+    assert updated.get_vector(0).GetAtIndex(0) == pytest.approx(0.6)
 
 
 def test_limit_force_law_pulls_back_above_the_limit():

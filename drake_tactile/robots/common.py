@@ -98,6 +98,12 @@ class RobotSpec:
     # Isotropic task-space damping at the tip [N s/m], mapped to the joints as
     # J^T d J and added to the diagonal kd; None = kd alone (see controller.md).
     cartesian_damping: float | None = None
+    # Viscous damping the plant's joint model applies on each velocity (nv,)
+    # [N s/m or N m s/rad]: the -Kd qdot part of (20)'s damping, moved there
+    # (controller.implicit_joint_damping), which the joint controller then
+    # leaves out; None = none. The effort monitor counts it as the
+    # controller's torque.
+    plant_joint_damping: np.ndarray | None = None
     # Workspace limit task on the tip height (None = off), margin [m], weight.
     min_tip_height: float | None = None
     max_tip_height: float | None = None

@@ -12,10 +12,23 @@ CYLINDER_TIP_RADIUS = 0.02
 JOINTS = ("x_joint", "y_joint", "z_joint", "roll_joint", "pitch_joint", "yaw_joint")
 
 
+def _joint_damping(scenario) -> np.ndarray:
+    c = scenario.controller
+    return np.array([c.kd_translation] * 3 + [c.kd_rotation] * 3)
+
+
 def add_to_plant(plant, scenario) -> dict:
-    """Adds the cylinder robot to an unfinalized plant; returns its handles."""
+    """Adds the cylinder robot to an unfinalized plant; returns its handles.
+
+    With ``controller.implicit_joint_damping`` the joints' viscous damping
+    is the controller's Kd (the model file's is zero), which the discrete
+    plant integrates implicitly.
+    """
     parser = make_parser(plant)
     (instance,) = parser.AddModelsFromUrl(CYLINDER_URL)
+    if scenario.controller.implicit_joint_damping:
+        for name, damping in zip(JOINTS, _joint_damping(scenario), strict=True):
+            plant.GetJointByName(name, instance).set_default_damping(float(damping))
     return {"model_instance": instance}
 
 
@@ -34,7 +47,13 @@ def make_spec(plant, scenario, handles) -> RobotSpec:
         q0[joint.position_start()] = value
     controlled = np.array([j.position_start() for j in joints])
     kp = np.array([c.kp_translation] * 3 + [c.kp_rotation] * 3)
-    kd = np.array([c.kd_translation] * 3 + [c.kd_rotation] * 3)
+    kd = _joint_damping(scenario)
+    plant_damping = None
+    if c.implicit_joint_damping:
+        # The plant applies -Kd qdot; the controller keeps Kd qdot*.
+        plant_damping = np.zeros(plant.num_velocities())
+        for joint, damping in zip(joints, kd, strict=True):
+            plant_damping[joint.velocity_start()] = damping
     posture = np.array([c.posture_weight] * 3 + [c.posture_rotation_weight] * 3)
     return RobotSpec(
         name="cylinder",
@@ -47,6 +66,7 @@ def make_spec(plant, scenario, handles) -> RobotSpec:
         kd=kd,
         posture_stiffness=posture,
         posture_damping=posture,
+        plant_joint_damping=plant_damping,
         lower=np.full(6, -np.inf),
         upper=np.full(6, np.inf),
         controller_gravity_compensation=True,

@@ -31,7 +31,11 @@ class JointPdLimitForceController(LeafSystem):
     - Kd is the robot's diagonal joint damping, plus, when the spec sets a
       ``cartesian_damping`` d, the isotropic tip damping mapped to the joints,
       d J_pos^T J_pos: the contact push Kd (qdot* - qdot) then presses with
-      d * push_speed whatever the arm's posture.
+      d * push_speed whatever the arm's posture. When the spec has a
+      ``plant_joint_damping`` D (controller.implicit_joint_damping), the
+      plant's joint model applies -D qdot, integrated implicitly by the
+      discrete solver, and this law leaves that part out: Kd qdot* - (Kd -
+      D) qdot.
     - u_f is the limit-force law (docs/controller.md): an integral state e,
       advanced every ``time_step`` from the measured contact force
       (low-passed when ``limit_force_filter_time`` > 0), pulls
@@ -95,6 +99,11 @@ class JointPdLimitForceController(LeafSystem):
         self._kp = np.asarray(spec.kp, dtype=float)
         self._kd = np.asarray(spec.kd, dtype=float)
         self._kd_matrix = np.diag(self._kd)
+        self._plant_damping = (
+            None
+            if spec.plant_joint_damping is None
+            else np.asarray(spec.plant_joint_damping, dtype=float)
+        )
         if config.compliance_mode == "cartesian" and not np.all(self._kp > 0.0):
             raise ValueError(
                 "compliance_mode 'cartesian' needs a positive stiffness on every "
@@ -234,6 +243,8 @@ class JointPdLimitForceController(LeafSystem):
                 damping=c.joint_limit_wall_damping,
             )
         tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f)
+        if self._plant_damping is not None:
+            tau += self._plant_damping * v  # the plant applies -D v itself
         if self._spec.controller_gravity_compensation:
             tau -= plant.CalcGravityGeneralizedForces(ctx)
         output.SetFromVector(self._B.T @ tau)

@@ -99,20 +99,49 @@ class EffortMonitor(LeafSystem):
     1 N m, TAMSI and SAP), so the applied torques are always within them;
     a ratio above 1 says the controller asked for more and saturated.
 
+    When part of the controller's damping is the plant's joint damping
+    (``controller.implicit_joint_damping``), pass ``joint_damping`` (nv,)
+    and ``actuation_matrix`` B (nv, nu) (and ``num_positions`` when nq !=
+    nv): the monitored torque is then u - B^T (d * v), what a motor would
+    have to produce, with v read from the port ``robot_state`` [q, v].
+
     .. pydrake_system::
 
         name: EffortMonitor
         input_ports:
         - actuation
+        - robot_state (only with joint_damping)
         output_ports:
         - max_effort_ratio
     """
 
-    def __init__(self, *, effort_limits, period: float):
+    def __init__(
+        self,
+        *,
+        effort_limits,
+        period: float,
+        joint_damping=None,
+        actuation_matrix=None,
+        num_positions: int | None = None,
+    ):
         super().__init__()
         limits = np.asarray(effort_limits, dtype=float)
         self._inverse = np.where(np.isfinite(limits), 1.0 / limits, 0.0)
         self._actuation = self.DeclareVectorInputPort("actuation", len(limits))
+        self._state = None
+        if joint_damping is not None:
+            damping = np.asarray(joint_damping, dtype=float)
+            B = np.asarray(actuation_matrix, dtype=float)
+            if B.shape != (damping.shape[0], len(limits)):
+                raise ValueError(
+                    f"actuation_matrix must be {(damping.shape[0], len(limits))}, "
+                    f"got {B.shape}"
+                )
+            # Actuation-space damping torque per unit velocity: B^T diag(d).
+            self._damping_map = B.T * damping
+            nv = damping.shape[0]
+            self._nq = nv if num_positions is None else int(num_positions)
+            self._state = self.DeclareVectorInputPort("robot_state", self._nq + nv)
         self._max = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
@@ -123,6 +152,10 @@ class EffortMonitor(LeafSystem):
         )
 
     def _update(self, context, discrete_state):
-        ratio = float(np.max(np.abs(self._actuation.Eval(context)) * self._inverse))
+        u = self._actuation.Eval(context)
+        if self._state is not None:
+            v = self._state.Eval(context)[self._nq :]
+            u = u - self._damping_map @ v
+        ratio = float(np.max(np.abs(u) * self._inverse))
         previous = context.get_discrete_state(self._max)[0]
         discrete_state.get_mutable_vector(self._max).SetAtIndex(0, max(previous, ratio))
