@@ -53,7 +53,8 @@ controller:
   # and the ball met the object at 20 cm/s (traced; docs/decisions.md,
   # "Holding the ball's normal coordinate in the position solve"). On
   # sweeps/robust_pr2.yaml (2026-12-22): all three criteria in 23 of 26
-  # against 20, worst force 3.80 N against 7.00 N, contact >= 90 % in all.
+  # against 20, worst force 3.80 N against 7.00 N, contact >= 90 % in all
+  # (24 of 26 with the 300 s budget below).
   normal_hold_weight: 1.0
   # Blend the measured contact-force direction into the task normal: the GP
   # normal near the thin rim is poor. Measured (3 m): with 0.5 and the
@@ -99,7 +100,13 @@ gp:
   surface_period: 2.0
 stop:
   max_travel: 3.0
-  max_sim_time: 200.0
+  # A time budget, not a property of the object: long enough for 3 m. With
+  # the normal hold the ball slides about 30 % slower (1.8 cm/s of travel
+  # per simulated second over robust_pr2's cases, 2.7 without), and at 200 s eight of
+  # its 26 cases stopped short of 3 m; at 300 s every case reaches 3 m
+  # (the slowest at 288 s) and 24 of 26 meet all three criteria, 23 at
+  # 200 s (2026-12-22, docs/results.md). The flagship ends at 3 m in 121 s.
+  max_sim_time: 300.0
 viewer:
   # In front of the robot (+x, the bowl's side away from the shoulder) and
   # to its right, 26 degrees above the bowl's middle: the arm reaches in
