@@ -2,6 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/soak.py \\
         [--scenario box_greedy] [--sim-minutes 30] [--every 30] [--meshcat] [--record]
+        [--keep-surfaces]
 
 Runs one scenario's diagram (no travel budget) for ``--sim-minutes`` of
 simulated time and, every ``--every`` simulated seconds, prints the number
@@ -14,7 +15,9 @@ wall time per simulated second of the last interval, and the wall time of
 one GP update (a point added to a copy of the current model, O(n^2)).
 
 With ``--meshcat`` the live visualizer runs too, and with ``--record`` it
-also records (a recording grows with every frame by design). The last
+also records (a recording grows with every frame by design, and keeps
+every learned surface for the replay; ``--keep-surfaces`` keeps them
+without recording). The last
 lines compare the middle and the last report: how much memory outside the
 GP grew over the second half of the run (a leak in the diagram,
 visualizer or bookkeeping would show there), and the ratio of the update's
@@ -74,6 +77,12 @@ def main(argv=None) -> None:
     parser.add_argument("--every", type=float, default=30.0, help="report period [s]")
     parser.add_argument("--meshcat", action="store_true")
     parser.add_argument("--record", action="store_true")
+    parser.add_argument(
+        "--keep-surfaces",
+        action="store_true",
+        help="keep every surface in Meshcat also without --record (as before "
+        "2026-12-22: the growth the soak found)",
+    )
     args = parser.parse_args(argv)
 
     duration = 60.0 * args.sim_minutes
@@ -86,7 +95,10 @@ def main(argv=None) -> None:
         from pydrake.geometry import Meshcat
 
         meshcat = Meshcat()
-    diagram = build_exploration_diagram(scenario, meshcat)
+    # Without a recording no replay needs the past surfaces (SurfaceVisualizer).
+    diagram = build_exploration_diagram(
+        scenario, meshcat, keep_surfaces=args.record or args.keep_surfaces
+    )
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     if args.record:

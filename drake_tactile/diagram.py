@@ -78,7 +78,9 @@ def _holds_missing_readings(scenario) -> bool:
     )
 
 
-def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
+def build_exploration_diagram(
+    scenario, meshcat=None, *, scene_dir=None, keep_surfaces: bool = True
+):
     """Builds the exploration diagram for a scenario; returns the Diagram.
 
     Args:
@@ -86,6 +88,9 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
       meshcat: a ``pydrake.geometry.Meshcat`` to visualize in, or None.
       scene_dir: where the object's generated mesh and SDFormat go
         (a fresh temporary directory when None).
+      keep_surfaces: keep every learned surface in Meshcat for a
+        recording's replay (False: each replaces the last, for live viewing
+        without a recording; the memory then stays flat).
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
@@ -287,7 +292,9 @@ def build_exploration_diagram(scenario, meshcat=None, *, scene_dir=None):
     if meshcat is not None:
         from drake_tactile.systems.visualizer import add_visualization
 
-        add_visualization(builder, scene_graph, meshcat, scenario, spec)
+        add_visualization(
+            builder, scene_graph, meshcat, scenario, spec, keep_surfaces=keep_surfaces
+        )
 
     diagram = builder.Build()
     diagram.set_name("drake_tactile_exploration")

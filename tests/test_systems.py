@@ -1679,10 +1679,11 @@ def meshcat():
     return Meshcat()
 
 
-def test_surface_visualizer_draws_into_meshcat(meshcat):
+def surface_visualizer_sim(meshcat, **kwargs):
+    """A SurfaceVisualizer in a Simulator with its inputs fixed (no surface
+    yet); returns the visualizer, the simulator and the hemisphere GP."""
     gp = hemisphere_gp()
-    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.02)
-    visualizer = SurfaceVisualizer(meshcat=meshcat, period=0.1, chunk=5)
+    visualizer = SurfaceVisualizer(meshcat=meshcat, period=0.1, chunk=5, **kwargs)
     simulator = Simulator(visualizer)
     context = simulator.get_mutable_context()
     visualizer.GetInputPort("surface_mesh").FixValue(
@@ -1695,6 +1696,13 @@ def test_surface_visualizer_draws_into_meshcat(meshcat):
     visualizer.GetInputPort("surface_normal").FixValue(context, [1.0, 0.0, 0.0])
     visualizer.GetInputPort("direction").FixValue(context, [0.0, 0.0, -0.04])
     simulator.Initialize()
+    return visualizer, simulator, gp
+
+
+def test_surface_visualizer_draws_into_meshcat(meshcat):
+    visualizer, simulator, gp = surface_visualizer_sim(meshcat)
+    context = simulator.get_mutable_context()
+    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.02)
     for name in ("normal", "variance_gradient", "projected_gradient", "direction"):
         assert meshcat.HasPath(f"{PREFIX}/arrows/{name}")
     assert not meshcat.HasPath(f"{PREFIX}/surface/0000")
@@ -1710,6 +1718,22 @@ def test_surface_visualizer_draws_into_meshcat(meshcat):
     # Seven publishes (0, 0.1, ..., 0.6): one path chunk of five segments.
     assert meshcat.HasPath(f"{PREFIX}/path/00000")
     assert not meshcat.HasPath(f"{PREFIX}/path/00001")
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_surface_visualizer_keeps_past_surfaces_only_when_asked(meshcat, keep):
+    """keep_surfaces (a recording's replay) leaves every surface in Meshcat;
+    without it each new surface deletes the last, so memory stays flat."""
+    visualizer, simulator, gp = surface_visualizer_sim(meshcat, keep_surfaces=keep)
+    context = simulator.get_mutable_context()
+    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.02)
+    visualizer.GetInputPort("surface_mesh").FixValue(context, AbstractValue.Make(mesh))
+    for version in (1.0, 2.0, 3.0):
+        visualizer.GetInputPort("surface_version").FixValue(context, [version])
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.15)
+    assert meshcat.HasPath(f"{PREFIX}/surface/0002")
+    for past in ("0000", "0001"):
+        assert meshcat.HasPath(f"{PREFIX}/surface/{past}") == keep
 
 
 def measured_normal_sim(config, force, contact_point=None):

@@ -222,7 +222,12 @@ class SurfaceVisualizer(LeafSystem):
     """Draws the exploration in Meshcat, live and into the recording.
 
     - the learned surface coloured by variance (red high, blue low), one
-      Meshcat object per extraction, shown only from its extraction time on;
+      Meshcat object per extraction, shown only from its extraction time on.
+      With ``keep_surfaces`` (for a recording) every surface stays in
+      Meshcat, hidden once replaced, so the replay shows the surface grow:
+      about 100 kB of Meshcat memory per surface, one per extraction
+      (docs/performance.md, the soak). Without it each new surface deletes
+      the last (live viewing, memory flat);
     - the travelled path of the tip and the tactile points (on-surface dark,
       free-space light), drawn in chunks that appear over time;
     - arrows at the contact point for the GP normal (red), the variance
@@ -258,9 +263,11 @@ class SurfaceVisualizer(LeafSystem):
         chunk: int = 20,
         legend: LegendFrame | None = None,
         prior_variance: float = 5.0,
+        keep_surfaces: bool = True,
     ):
         super().__init__()
         self._meshcat = meshcat
+        self._keep_surfaces = bool(keep_surfaces)
         self._chunk = chunk
         self._legend = legend
         self._prior_variance = float(prior_variance)
@@ -352,7 +359,11 @@ class SurfaceVisualizer(LeafSystem):
             np.asfortranarray(mesh.faces.T, dtype=np.int32),
             np.asfortranarray(variance_colors(variance, prior)),
         )
-        self._show_from(path, t, previous)
+        if self._keep_surfaces or previous is None:
+            self._show_from(path, t, previous)
+        else:
+            self._show_from(path, t)
+            self._meshcat.Delete(previous)
         self._surface_count += 1
 
     def _mark_variance_max(self, value: float, t: float):
@@ -418,10 +429,13 @@ class SurfaceVisualizer(LeafSystem):
             self._meshcat.SetProperty(path, "visible", visible, time_in_recording=t)
 
 
-def add_visualization(builder, scene_graph, meshcat, scenario, spec) -> None:
+def add_visualization(
+    builder, scene_graph, meshcat, scenario, spec, *, keep_surfaces: bool = True
+) -> None:
     """Adds Drake's MeshcatVisualizer and the SurfaceVisualizer to a builder.
 
     Only Meshcat is used: no LCM publishers (which would send UDP multicast).
+    ``keep_surfaces`` as in :class:`SurfaceVisualizer`.
     """
     from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
     from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
@@ -445,6 +459,7 @@ def add_visualization(builder, scene_graph, meshcat, scenario, spec) -> None:
             meshcat=meshcat,
             legend=legend_frame(lower, upper, *camera_pose(scenario)),
             prior_variance=1.0 / scenario.gp.length_scale,
+            keep_surfaces=keep_surfaces,
         ),
     )
     estimator = builder.GetSubsystemByName("gp_estimator")
