@@ -107,28 +107,28 @@ def test_bad_values_are_refused_before_any_output(
     _assert_refused(code, err, out, fragment)
 
 
-def test_implicit_joint_damping_on_the_pr2_is_refused(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "scenario, assignment, fragment",
+    [
+        (
+            "pr2_bowl_greedy",
+            "controller.implicit_joint_damping=true",
+            "implicit_joint_damping is available for the",
+        ),
+        (
+            "sphere_normal_finding",
+            "strategy.desired_normals=[[0, 0, 0]]",
+            "a desired normal must be nonzero",
+        ),
+    ],
+)
+def test_values_wrong_for_the_scenario_are_refused(
+    tmp_path, capsys, scenario, assignment, fragment
+):
     code, err, out = _explore(
-        tmp_path,
-        capsys,
-        "--scenario",
-        "pr2_bowl_greedy",
-        "--set",
-        "controller.implicit_joint_damping=true",
+        tmp_path, capsys, "--scenario", scenario, "--set", assignment
     )
-    _assert_refused(code, err, out, "implicit_joint_damping is available for the")
-
-
-def test_zero_desired_normal_is_refused(tmp_path, capsys):
-    code, err, out = _explore(
-        tmp_path,
-        capsys,
-        "--scenario",
-        "sphere_normal_finding",
-        "--set",
-        "strategy.desired_normals=[[0, 0, 0]]",
-    )
-    _assert_refused(code, err, out, "a desired normal must be nonzero")
+    _assert_refused(code, err, out, fragment)
 
 
 def test_unknown_object_is_refused(tmp_path, capsys):
