@@ -50,10 +50,11 @@ def make_spec(plant, scenario, handles) -> RobotSpec:
     kd = _joint_damping(scenario)
     plant_damping = None
     if c.implicit_joint_damping:
-        # The plant applies -Kd qdot; the controller keeps Kd qdot*.
+        # What add_to_plant gave the joints: the plant applies -Kd qdot, the
+        # controller keeps Kd qdot*.
         plant_damping = np.zeros(plant.num_velocities())
-        for joint, damping in zip(joints, kd, strict=True):
-            plant_damping[joint.velocity_start()] = damping
+        for joint in joints:
+            plant_damping[joint.velocity_start()] = joint.default_damping()
     posture = np.array([c.posture_weight] * 3 + [c.posture_rotation_weight] * 3)
     return RobotSpec(
         name="cylinder",

@@ -359,11 +359,12 @@ class SurfaceVisualizer(LeafSystem):
             np.asfortranarray(mesh.faces.T, dtype=np.int32),
             np.asfortranarray(variance_colors(variance, prior)),
         )
-        if self._keep_surfaces or previous is None:
+        if self._keep_surfaces:
             self._show_from(path, t, previous)
         else:
             self._show_from(path, t)
-            self._meshcat.Delete(previous)
+            if previous is not None:
+                self._meshcat.Delete(previous)
         self._surface_count += 1
 
     def _mark_variance_max(self, value: float, t: float):
