@@ -78,6 +78,28 @@ def _holds_missing_readings(scenario) -> bool:
     )
 
 
+def add_robot_in_scene(builder, scenario, *, scene_dir=None):
+    """Adds the plant, the scenario's object and robot to ``builder`` and
+    finalizes the plant, at the robot's start posture.
+
+    Returns ``(plant, scene_graph, robot, spec, handles)``: the robot from
+    the registry, its :class:`~drake_tactile.robots.common.RobotSpec` and
+    the handles its ``add_systems`` takes. The exploration diagram is built
+    on it, and so is anything that wants the same plant without the
+    exploration systems (``benchmarks/closed_loop.py``'s baselines).
+    """
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=scenario.time_step), builder
+    )
+    add_scene(plant, scenario_object(scenario), scene_dir)
+    robot = get_robot(scenario.robot.kind)
+    handles = robot.add_to_plant(plant, scenario)
+    plant.Finalize()
+    spec = robot.make_spec(plant, scenario, handles)
+    plant.SetDefaultPositions(spec.q_nominal)
+    return plant, scene_graph, robot, spec, handles
+
+
 def build_exploration_diagram(
     scenario, meshcat=None, *, scene_dir=None, keep_surfaces: bool = True
 ):
@@ -93,16 +115,9 @@ def build_exploration_diagram(
         without a recording; the memory then stays flat).
     """
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=scenario.time_step), builder
+    plant, scene_graph, robot, spec, handles = add_robot_in_scene(
+        builder, scenario, scene_dir=scene_dir
     )
-    obj = scenario_object(scenario)
-    add_scene(plant, obj, scene_dir)
-    robot = get_robot(scenario.robot.kind)
-    handles = robot.add_to_plant(plant, scenario)
-    plant.Finalize()
-    spec = robot.make_spec(plant, scenario, handles)
-    plant.SetDefaultPositions(spec.q_nominal)
 
     sensor = add_tactile_sensor(
         builder,

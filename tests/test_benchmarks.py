@@ -6,6 +6,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 BENCHMARKS = sorted(
@@ -22,3 +23,45 @@ def test_benchmark_imports_and_has_main(path, monkeypatch):
     spec.loader.exec_module(module)
     assert callable(getattr(module, "main", None))
     sys.modules.pop(f"benchmark_{path.stem}", None)
+
+
+def _load(name):
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_closed_loop_replay_retraces_the_loop_in_contact():
+    """The closed-loop benchmark's baseline (the bare plant driven by the
+    loop's recorded actuation) must be the same motion and contact as the
+    loop, or its ratio measures something else: the replay ends in the
+    loop's plant state to the bit, with the tip pressing on the box (first
+    contact is at about 3 s). It also says the actuation port is the only
+    way the exploration systems drive the plant. The same actuation one
+    plant step late does not retrace it: the recording is aligned to the
+    step that reads it."""
+    from pydrake.systems.analysis import Simulator
+
+    from drake_tactile.scenario import load_scenario
+
+    bench = _load("closed_loop")
+    scenario = load_scenario("box_greedy")
+    end = 4.0
+    times, values, loop_final = bench.recorded_actuation(scenario, end)
+    assert times[0] == 0.0 and len(times) == round(end / scenario.time_step) + 1
+    assert np.all(np.diff(times) > 0.0)
+
+    diagram = bench.replay_diagram(scenario, times, values)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(end)
+    plant = diagram.GetSubsystemByName("plant")
+    context = plant.GetMyContextFromRoot(simulator.get_context())
+    np.testing.assert_array_equal(plant.GetPositionsAndVelocities(context), loop_final)
+    contacts = plant.get_contact_results_output_port().Eval(context)
+    assert contacts.num_hydroelastic_contacts() + contacts.num_point_pair_contacts() > 0
+
+    late = np.concatenate([values[:, :1], values[:, :-1]], axis=1)
+    _, late_final = bench._timed(bench.replay_diagram(scenario, times, late), end)
+    assert not np.array_equal(late_final, loop_final)
