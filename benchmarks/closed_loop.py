@@ -119,6 +119,10 @@ def replay_diagram(scenario, times: np.ndarray, values: np.ndarray):
     builder = DiagramBuilder()
     plant, _, robot, spec, handles = add_robot_in_scene(builder, scenario)
     robot.add_systems(builder, plant, spec, handles)
+    # A zero-order hold holds its second-to-last value up to and past its
+    # last break, so the last recorded value gets a segment of its own.
+    times = np.append(times, times[-1] + scenario.time_step)
+    values = np.hstack([values, values[:, -1:]])
     source = builder.AddNamedSystem(
         "recorded_actuation",
         TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, values)),

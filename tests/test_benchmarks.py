@@ -48,9 +48,11 @@ def test_closed_loop_replay_retraces_the_loop_in_contact():
 
     bench = _load("closed_loop")
     scenario = load_scenario("box_greedy")
-    end = 4.0
+    # Half a step past 4 s, as the runs end: the plant's update at 4 s then
+    # reads the last recorded value.
+    end = 4.0 + 0.5 * scenario.time_step
     times, values, loop_final = bench.recorded_actuation(scenario, end)
-    assert times[0] == 0.0 and len(times) == round(end / scenario.time_step) + 1
+    assert times[0] == 0.0 and len(times) == round(4.0 / scenario.time_step) + 1
     assert np.all(np.diff(times) > 0.0)
 
     diagram = bench.replay_diagram(scenario, times, values)
