@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
@@ -83,10 +85,14 @@ class ExplorationMonitor(LeafSystem):
         f = self._contact_force.Eval(context)
         force = float(np.sqrt(f @ f))
         t = context.get_time()
-        if np.isnan(s[self._FIRST]) and force > self._threshold:
-            s[self._FIRST] = t
-        if not np.isnan(s[self._FIRST]) and t >= s[self._FIRST] + self._settle:
-            s[self._MAX_FORCE] = max(s[self._MAX_FORCE], force)
+        # Python floats and math.isnan: the same values as numpy's scalars,
+        # at a fraction of their cost at 1 kHz.
+        first = float(s[self._FIRST])
+        if math.isnan(first) and force > self._threshold:
+            s[self._FIRST] = first = t
+        if not math.isnan(first) and t >= first + self._settle:
+            if force > s[self._MAX_FORCE]:
+                s[self._MAX_FORCE] = force
         discrete_state.get_mutable_vector(self._state).SetFromVector(s)
         return EventStatus.Succeeded()
 

@@ -92,20 +92,6 @@ class TactileSensor(LeafSystem):
             "reaction_forces", plant.get_reaction_forces_output_port().Allocate()
         )
         self._tip_acceleration = self.DeclareVectorInputPort("tip_acceleration", 3)
-        # The tip's pose, looked up once per step (the port's value is the
-        # list of all body poses, which costs a conversion on every Eval).
-        self._tip_pose_cache = self.DeclareCacheEntry(
-            description="tip_pose",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(RigidTransform()),
-                calc=lambda context, value: value.set_value(
-                    self._body_poses.Eval(context)[self._tip_index]
-                ),
-            ),
-            prerequisites_of_calc={
-                self.input_port_ticket(self._body_poses.get_index())
-            },
-        )
         # Narrow prerequisites per mode. The wrist mode's reading does not
         # list ``tip_acceleration``: Drake's Accelerometer declares its
         # output with the default prerequisites (all sources), and in this
@@ -121,8 +107,11 @@ class TactileSensor(LeafSystem):
             source = self._reaction_forces
         else:
             source = self._contact_results
+        # The tip's pose is looked up here, once per step (the port's value
+        # is the list of all body poses, which costs a conversion on every
+        # Eval), and ``tip_position`` is the reading's centre.
         reading_prerequisites = {
-            self._tip_pose_cache.ticket(),
+            self.input_port_ticket(self._body_poses.get_index()),
             self.input_port_ticket(source.get_index()),
         }
         self._reading = self.DeclareCacheEntry(
@@ -146,14 +135,8 @@ class TactileSensor(LeafSystem):
             "contact_force", 3, self._calc_force, prerequisites_of_calc=reading
         )
         self.DeclareVectorOutputPort(
-            "tip_position",
-            3,
-            self._calc_tip_position,
-            prerequisites_of_calc={self._tip_pose_cache.ticket()},
+            "tip_position", 3, self._calc_tip_position, prerequisites_of_calc=reading
         )
-
-    def _tip_pose(self, context) -> RigidTransform:
-        return self._tip_pose_cache.Eval(context)
 
     def _calc_reading(self, context, value):
         """(magnitude, force, centre, point or torque) at this step.
@@ -162,7 +145,7 @@ class TactileSensor(LeafSystem):
         ``_calc_point``: the force is read every step (the limit-force law
         runs at 1 kHz), the point only at the estimator's 5 Hz.
         """
-        pose = self._tip_pose(context)
+        pose = self._body_poses.Eval(context)[self._tip_index]
         centre = pose.translation()
         if self._config.mode == "wrist_force":
             force, torque = self._read_wrist(context, pose)
@@ -190,7 +173,7 @@ class TactileSensor(LeafSystem):
                 continue
             f = sign * info.F_Ac_W().translational()
             total += f
-            w = float(np.linalg.norm(f))
+            w = float(np.sqrt(f @ f))  # np.linalg.norm's value, cheaper
             weighted += w * surface.centroid()
             weight += w
         for i in range(results.num_point_pair_contacts()):
@@ -203,7 +186,7 @@ class TactileSensor(LeafSystem):
                 continue
             f = sign * info.contact_force()
             total += f
-            w = float(np.linalg.norm(f))
+            w = float(np.sqrt(f @ f))  # np.linalg.norm's value, cheaper
             weighted += w * info.contact_point()
             weight += w
         if weight > 0.0:
@@ -249,7 +232,7 @@ class TactileSensor(LeafSystem):
         output.SetFromVector(self._reading.Eval(context)[1])
 
     def _calc_tip_position(self, context, output):
-        output.SetFromVector(self._tip_pose(context).translation())
+        output.SetFromVector(self._reading.Eval(context)[2])
 
 
 class ContactConfirmation(LeafSystem):
