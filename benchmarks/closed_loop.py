@@ -1,7 +1,7 @@
 """Real-time factor of the exploration loop, against baselines in the same run.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/closed_loop.py \\
-        [--scenario box_greedy] [--sim-time 20 | --whole]
+        [--scenario box_greedy pr2_bowl_greedy] [--sim-time 20 | --whole]
 
 Measured: the full exploration diagram of a scenario (sensor, 5 Hz GP,
 strategy, 100 Hz IK, 1 kHz Python PD + limit force), over its first
@@ -162,19 +162,11 @@ def constant_diagram(scenario):
     return builder.Build()
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="box_greedy")
-    span = parser.add_mutually_exclusive_group()
-    span.add_argument("--sim-time", type=float, default=20.0)
-    span.add_argument(
-        "--whole",
-        action="store_true",
-        help="a whole run: until the scenario's travel budget or time limit",
-    )
-    args = parser.parse_args()
-    scenario = load_scenario(args.scenario)
-    end = whole_run_time(scenario) if args.whole else args.sim_time
+def measure(scenario_name: str, whole: bool, sim_time: float) -> tuple[float, float]:
+    """Runs one scenario's loop and its baselines and prints their times;
+    returns the loop's cost over the replay and over the constant inputs."""
+    scenario = load_scenario(scenario_name)
+    end = whole_run_time(scenario) if whole else sim_time
 
     loop_wall, loop_final = _timed(build_exploration_diagram(scenario), end)
     times, values, recorded_final = recorded_actuation(scenario, end)
@@ -185,25 +177,44 @@ def main() -> None:
     retraced = np.array_equal(replay_final, loop_final)
     gap = float(np.max(np.abs(replay_final - loop_final)))
     print(
-        f"{args.scenario}: {end:.3f} s simulated, {len(times)} plant steps; "
+        f"{scenario_name}: {end:.3f} s simulated, {len(times)} plant steps; "
         f"the recording run ended in the timed loop's state: {same_run}"
     )
-    print(f"{'diagram':<44}{'wall [s]':>10}{'real-time factor':>18}")
+    print(f"  {'diagram':<44}{'wall [s]':>10}{'real-time factor':>18}")
     for name, wall in [
         ("full exploration loop", loop_wall),
         ("plant replaying the loop's actuation", replay_wall),
         ("plant under constant inputs", constant_wall),
     ]:
-        print(f"{name:<44}{wall:>10.2f}{end / wall:>18.2f}")
+        print(f"  {name:<44}{wall:>10.2f}{end / wall:>18.2f}")
     print(
-        "the replay retraced the loop: "
+        "  the replay retraced the loop: "
         + ("final state equal to the bit" if retraced else f"NO (max |dx| {gap:.3g})")
     )
-    robot = "pr2" if scenario.robot.kind == "pr2" else "box"
-    print(
-        f"loop/plant: {robot} {loop_wall / replay_wall:.2f}x (replay)  "
-        f"{loop_wall / constant_wall:.2f}x (constant inputs)"
+    return loop_wall / replay_wall, loop_wall / constant_wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--scenario", nargs="+", default=["box_greedy", "pr2_bowl_greedy"]
     )
+    span = parser.add_mutually_exclusive_group()
+    span.add_argument("--sim-time", type=float, default=20.0)
+    span.add_argument(
+        "--whole",
+        action="store_true",
+        help="a whole run: until the scenario's travel budget or time limit",
+    )
+    args = parser.parse_args()
+    ratios = {}
+    for name in args.scenario:
+        robot = load_scenario(name).robot.kind
+        label = "pr2" if robot == "pr2" else "box" if name.startswith("box") else name
+        ratios[label] = measure(name, args.whole, args.sim_time)
+    replay = "  ".join(f"{k} {r:.2f}x" for k, (r, _) in ratios.items())
+    constant = "  ".join(f"{k} {c:.2f}x" for k, (_, c) in ratios.items())
+    print(f"loop/plant: {replay}  (constant inputs: {constant})")
 
 
 if __name__ == "__main__":
