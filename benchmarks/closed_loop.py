@@ -91,8 +91,8 @@ def recorded_actuation(scenario, end_time: float):
     the exported ``actuation`` at the end of every step that ends on a
     plant step time k h: that context is the one the plant's update at k h
     reads it from (a cached value, so the run is the same run). Steps that
-    end elsewhere (the 100 Hz events fall an ulp beside some k h) are
-    skipped: the plant does not read its input there."""
+    end elsewhere (the 5 Hz events at j 0.2 s fall an ulp beside some k h)
+    are skipped: the plant does not read its input there."""
     diagram = build_exploration_diagram(scenario)
     port = diagram.GetOutputPort("actuation")
     h = scenario.time_step
