@@ -244,6 +244,11 @@ class ControllerConfig:
     # robot only: its wrist's roll-yaw mode near gimbal lock is light enough
     # (kd dt / I > 2) for the explicit damping to amplify (docs/reliability.md).
     implicit_joint_damping: bool = False
+    # Which joints implicit_joint_damping moves into the plant: "all", or
+    # "wrist" (roll, pitch, yaw only: the light mode is there, and the
+    # arm's x, y, z damping, which realises the contact push, stays the
+    # controller's).
+    implicit_damping_joints: str = "all"
     # Compliance weight gamma of eq. (22) [-].
     compliance: float = 1.0
     # How the compliance acts: "joint" is the paper's P Kp P, (21)-(23);
@@ -416,6 +421,7 @@ _ACQUISITIONS = ("variance", "normal_finding")
 _SENSOR_MODES = ("contact_point", "wrist_force")
 _COMPLIANCE_MODES = ("joint", "cartesian")
 _MEASURED_NORMAL_SOURCES = ("force", "contact_point")
+_IMPLICIT_DAMPING_JOINTS = ("all", "wrist")
 
 
 def scenario_names() -> list[str]:
@@ -605,6 +611,11 @@ def validate_scenario(s: Scenario) -> None:
         "joint_limit_wall_damping",
     ):
         _nonnegative(getattr(s.controller, key), f"controller.{key}")
+    _check(
+        s.controller.implicit_damping_joints in _IMPLICIT_DAMPING_JOINTS,
+        "unknown controller.implicit_damping_joints "
+        f"'{s.controller.implicit_damping_joints}'; use {_IMPLICIT_DAMPING_JOINTS}",
+    )
     _check(
         not s.controller.implicit_joint_damping or s.robot.kind == "cylinder",
         "controller.implicit_joint_damping is available for the cylinder robot only",

@@ -22,12 +22,17 @@ def add_to_plant(plant, scenario) -> dict:
 
     With ``controller.implicit_joint_damping`` the joints' viscous damping
     is the controller's Kd (the model file's is zero), which the discrete
-    plant integrates implicitly.
+    plant integrates implicitly: every joint's, or with
+    ``implicit_damping_joints: wrist`` the roll, pitch and yaw joints' only.
     """
     parser = make_parser(plant)
     (instance,) = parser.AddModelsFromUrl(CYLINDER_URL)
-    if scenario.controller.implicit_joint_damping:
-        for name, damping in zip(JOINTS, _joint_damping(scenario), strict=True):
+    c = scenario.controller
+    if c.implicit_joint_damping:
+        first = 3 if c.implicit_damping_joints == "wrist" else 0
+        for name, damping in zip(
+            JOINTS[first:], _joint_damping(scenario)[first:], strict=True
+        ):
             plant.GetJointByName(name, instance).set_default_damping(float(damping))
     return {"model_instance": instance}
 
