@@ -116,6 +116,11 @@ def test_bad_values_are_refused_before_any_output(
             "implicit_joint_damping is available for the",
         ),
         (
+            "box_greedy",
+            "controller.implicit_damping_joints=elbow",
+            "unknown controller.implicit_damping_joints 'elbow'",
+        ),
+        (
             "sphere_normal_finding",
             "strategy.desired_normals=[[0, 0, 0]]",
             "a desired normal must be nonzero",

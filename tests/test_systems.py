@@ -1327,7 +1327,7 @@ def test_joint_controller_holds_the_robot_against_gravity():
     np.testing.assert_allclose(x, x0, atol=1e-9)
 
 
-def wrist_spin(implicit: bool, duration: float = 0.05):
+def wrist_spin(implicit: bool, duration: float = 0.05, joints: str = "all"):
     """The cylinder robot alone, its PD holding a pose with the pitch at
     1.32 rad (76 deg, near the roll-pitch-yaw gimbal lock), started with
     roll and yaw turning at +-0.2 rad/s (the mode in which they cancel at
@@ -1337,6 +1337,7 @@ def wrist_spin(implicit: bool, duration: float = 0.05):
     plant = builder.AddSystem(MultibodyPlant(time_step=1e-3))
     scenario = cylinder_scenario()
     scenario.controller.implicit_joint_damping = implicit
+    scenario.controller.implicit_damping_joints = joints
     handles = add_cylinder_robot(plant, scenario)
     plant.Finalize()
     spec = cylinder_robot_spec(plant, scenario, handles)
@@ -1377,32 +1378,39 @@ def test_explicit_wrist_damping_spins_up_near_gimbal_lock():
     assert np.abs(torques).max() > 50.0
 
 
-def test_implicit_joint_damping_damps_the_wrist_near_gimbal_lock():
+@pytest.mark.parametrize("joints", ["all", "wrist"])
+def test_implicit_joint_damping_damps_the_wrist_near_gimbal_lock(joints):
     """The same start with the damping in the plant's joint model, which
-    the discrete solver integrates implicitly: the spin decays and the
-    controller commands only the stiffness and gravity torques."""
-    speeds, torques = wrist_spin(implicit=True)
+    the discrete solver integrates implicitly (on every joint, or on the
+    wrist's only): the spin decays and the controller commands only the
+    stiffness and gravity torques."""
+    speeds, torques = wrist_spin(implicit=True, joints=joints)
     assert np.abs(speeds[:, 2]).max() < 0.2
     assert np.abs(speeds[:, -1]).max() < 0.01
     assert np.abs(torques).max() < 0.01
 
 
-def test_implicit_joint_damping_keeps_only_the_reference_damping_in_the_pd():
-    """(20) split: the controller applies Kd qdot*, the plant -Kd qdot."""
+@pytest.mark.parametrize("joints", ["all", "wrist"])
+def test_implicit_joint_damping_keeps_only_the_reference_damping_in_the_pd(joints):
+    """(20) split: the controller applies Kd qdot* - (Kd - D) qdot and the
+    plant -D qdot, with D = Kd on every joint, or on the wrist's only (the
+    arm's x, y, z damping then stays the controller's)."""
     plant = MultibodyPlant(time_step=1e-3)
     scenario = cylinder_scenario()
     scenario.controller.implicit_joint_damping = True
+    scenario.controller.implicit_damping_joints = joints
     handles = add_cylinder_robot(plant, scenario)
     plant.Finalize()
     spec = cylinder_robot_spec(plant, scenario, handles)
     c = scenario.controller
     kd = np.r_[[c.kd_translation] * 3, [c.kd_rotation] * 3]
+    D = kd if joints == "all" else np.r_[0.0, 0.0, 0.0, [c.kd_rotation] * 3]
     context = plant.CreateDefaultContext()
     damping = np.concatenate(
         [plant.get_joint(i).GetDampingVector(context) for i in plant.GetJointIndices()]
     )
-    np.testing.assert_array_equal(damping, kd)
-    np.testing.assert_array_equal(spec.plant_joint_damping, kd)
+    np.testing.assert_array_equal(damping, D)
+    np.testing.assert_array_equal(spec.plant_joint_damping, D)
     np.testing.assert_array_equal(spec.kd, kd)
     controller = joint_controller(plant, spec, c)
     ctx = controller.CreateDefaultContext()
@@ -1415,7 +1423,9 @@ def test_implicit_joint_damping_keeps_only_the_reference_damping_in_the_pd():
     controller.GetInputPort("contact_force").FixValue(ctx, np.zeros(3))
     u = np.array(controller.GetOutputPort("actuation").Eval(ctx))
     u[2] -= MASS_BELOW_Z_JOINT * G
-    np.testing.assert_allclose(u, kd * qdot_star, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        u, kd * qdot_star - (kd - D) * v, rtol=1e-12, atol=1e-12
+    )
 
 
 def test_effort_monitor_counts_the_plants_joint_damping_as_the_controllers():
