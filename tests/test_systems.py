@@ -1423,9 +1423,7 @@ def test_implicit_joint_damping_keeps_only_the_reference_damping_in_the_pd(joint
     controller.GetInputPort("contact_force").FixValue(ctx, np.zeros(3))
     u = np.array(controller.GetOutputPort("actuation").Eval(ctx))
     u[2] -= MASS_BELOW_Z_JOINT * G
-    np.testing.assert_allclose(
-        u, kd * qdot_star - (kd - D) * v, rtol=1e-12, atol=1e-12
-    )
+    np.testing.assert_allclose(u, kd * qdot_star - (kd - D) * v, rtol=1e-12, atol=1e-12)
 
 
 def test_effort_monitor_counts_the_plants_joint_damping_as_the_controllers():
