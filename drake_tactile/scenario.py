@@ -247,7 +247,9 @@ class ControllerConfig:
     # Which joints implicit_joint_damping moves into the plant: "all", or
     # "wrist" (roll, pitch, yaw only: the light mode is there, and the
     # arm's x, y, z damping, which realises the contact push, stays the
-    # controller's).
+    # controller's). Neither is the default: on robust_cylinder "all" met
+    # the criteria in 48/50 and "wrist" in 46/50, against 49/50 without
+    # (docs/reliability.md).
     implicit_damping_joints: str = "all"
     # Compliance weight gamma of eq. (22) [-].
     compliance: float = 1.0
