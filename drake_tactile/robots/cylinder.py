@@ -10,6 +10,8 @@ from drake_tactile.robots.common import PointingSpec, Robot, RobotSpec, make_par
 CYLINDER_URL = "package://drake_tactile/cylinder_robot/cylinder_robot.sdf"
 CYLINDER_TIP_RADIUS = 0.02
 JOINTS = ("x_joint", "y_joint", "z_joint", "roll_joint", "pitch_joint", "yaw_joint")
+#: The joints ``controller.implicit_damping_joints: wrist`` damps in the plant.
+WRIST_JOINTS = JOINTS[3:]
 
 
 def _joint_damping(scenario) -> np.ndarray:
@@ -29,11 +31,10 @@ def add_to_plant(plant, scenario) -> dict:
     (instance,) = parser.AddModelsFromUrl(CYLINDER_URL)
     c = scenario.controller
     if c.implicit_joint_damping:
-        first = 3 if c.implicit_damping_joints == "wrist" else 0
-        for name, damping in zip(
-            JOINTS[first:], _joint_damping(scenario)[first:], strict=True
-        ):
-            plant.GetJointByName(name, instance).set_default_damping(float(damping))
+        damped = WRIST_JOINTS if c.implicit_damping_joints == "wrist" else JOINTS
+        for name, damping in zip(JOINTS, _joint_damping(scenario), strict=True):
+            if name in damped:
+                plant.GetJointByName(name, instance).set_default_damping(float(damping))
     return {"model_instance": instance}
 
 
