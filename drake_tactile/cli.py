@@ -12,7 +12,8 @@ Commands:
   drake-tactile sweep SPEC.yaml --out DIR [--workers N] [--ray-address ADDR]
       Many explorations (objects x placements x sizes x seeds x strategies x
       overrides) on local processes or Ray; resumable; writes DIR/summary.csv,
-      DIR/summary.md and figures. `sweep --report DIR` rebuilds the report.
+      DIR/summary.md and figures. `sweep --report DIR` rebuilds the report;
+      `sweep --compare BEFORE AFTER` prints two sweeps side by side.
   drake-tactile diagram --scenario NAME|FILE --out diagram.svg
       The system diagram (Drake's Graphviz output, rates in the labels);
       writes the .dot file too, and the .svg/.png when Graphviz's `dot` is
@@ -165,6 +166,13 @@ def _compare(args) -> int:
 def _sweep(args) -> int:
     from drake_tactile.sweep import report, run_sweep
 
+    if args.compare is not None:
+        if args.spec is not None or args.report is not None:
+            raise ValueError("--compare BEFORE AFTER takes no spec and no --report")
+        from drake_tactile.sweep_compare import compare_sweeps
+
+        print(compare_sweeps(*args.compare), end="")
+        return 0
     if args.report is not None:
         if args.spec is not None:
             raise ValueError("give either a sweep spec or --report DIR, not both")
@@ -341,6 +349,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument(
         "--report", metavar="DIR", help="only rebuild the report of a sweep in DIR"
+    )
+    sweep.add_argument(
+        "--compare",
+        nargs=2,
+        metavar=("BEFORE", "AFTER"),
+        help="print two sweeps of the same cases side by side (Markdown)",
     )
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
     sweep.set_defaults(func=_sweep)

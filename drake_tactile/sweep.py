@@ -815,6 +815,10 @@ def case_row(case: dict, case_dir: Path) -> dict:
         row[f"travel_to_U_{level:g}_m"] = _travel_to_reach(curves["U"], level)
     row["wall_time_s"] = None if status is None else status.get("wall_time_s")
     row["realtime_factor"] = s.get("realtime_factor")
+    faults = s.get("faults") or {}  # only runs with a fault switched on
+    for key in ("max_effort_ratio", "gp_condition_number", "push_regain_contact_s"):
+        if key in faults:
+            row[key] = faults[key]
     sliding = s.get("contact_fraction") is not None
     if sliding:
         u1, u_end = row["U_1m"], row["U_end"]

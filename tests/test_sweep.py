@@ -323,7 +323,9 @@ def test_ray_gives_the_same_summary_as_local_workers(smoke_sweep, tmp_path):
 
 
 # ---- the report ---------------------------------------------------------------
-def _fake_case(out, case_id, group, strategy, *, u, h, contact, force, travel):
+def _fake_case(
+    out, case_id, group, strategy, *, u, h, contact, force, travel, faults=None
+):
     """A finished case with a hand-made run.json: U and Hausdorff at the
     given travels (lists of (travel, value)), summary figures as given."""
     d = out / "cases" / case_id
@@ -351,6 +353,8 @@ def _fake_case(out, case_id, group, strategy, *, u, h, contact, force, travel):
         "realtime_factor": 1.0,
         "stop_reason": "travel budget",
     }
+    if faults is not None:
+        summary["faults"] = faults
     (d / "run.json").write_text(json.dumps({"samples": samples, "summary": summary}))
     (d / "case.json").write_text(json.dumps({"status": "done", "wall_time_s": 1.0}))
     return {
@@ -430,6 +434,121 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     assert "4.60 N (1.53x the limit) in `c`" in text
     csv_rows = _rows(out / "summary.csv")
     assert [r["pass_all"] for r in csv_rows] == ["True", "False", "False"]
+
+
+def _compared_pair(tmp_path):
+    """Two hand-made sweeps of cases a, b, c (and d only in the second):
+    the second lowers the forces, keeps contact in b, loses U's fall in c
+    and the commanded torques fall under the effort limits."""
+    u_10x = [(0.5, 2.0), (1.2, 1.0), (3.0, 0.1)]
+    u_4x = [(0.6, 2.0), (1.0, 0.8), (3.1, 0.2)]
+    h = [(0.5, 0.30), (1.2, 0.12), (3.0, 0.04)]
+    before_specs = {
+        "a": dict(u=u_10x, h=h, contact=0.95, force=4.4, effort=1.2),
+        "b": dict(u=u_4x, h=h[:2] + [(3.1, 0.06)], contact=0.85, force=3.1, effort=0.5),
+        "c": dict(
+            u=[(0.4, 1.5), (1.5, 0.6), (3.2, 0.1)],
+            h=h[:2] + [(3.2, 0.01)],
+            contact=0.99,
+            force=4.6,
+            effort=2.0,
+        ),
+    }
+    after_specs = {
+        "a": dict(before_specs["a"], force=3.0, h=h[:2] + [(3.0, 0.05)], effort=0.1),
+        "b": dict(before_specs["b"], contact=0.92, effort=0.2),
+        "c": dict(
+            before_specs["c"],
+            u=[(0.4, 1.5), (1.5, 0.6), (3.2, 0.2)],
+            force=4.4,
+            effort=0.3,
+        ),
+        "d": dict(before_specs["a"]),
+    }
+    dirs = []
+    for name, specs in (("before", before_specs), ("after", after_specs)):
+        out = tmp_path / name
+        cases = []
+        for case_id, s in specs.items():
+            faults = {"max_effort_ratio": s["effort"], "gp_condition_number": 1e4}
+            cases.append(
+                _fake_case(
+                    out,
+                    case_id,
+                    "box / greedy",
+                    "greedy",
+                    u=s["u"],
+                    h=s["h"],
+                    contact=s["contact"],
+                    force=s["force"],
+                    travel=3.0,
+                    faults=faults,
+                )
+            )
+        (out / "sweep.json").write_text(json.dumps({"name": "hand", "cases": cases}))
+        dirs.append(out)
+    return dirs
+
+
+def test_compare_sweeps_against_hand_computed_figures(tmp_path):
+    from drake_tactile.sweep_compare import compare_sweeps
+
+    before, after = _compared_pair(tmp_path)
+    text = compare_sweeps(before, after)
+    assert "# Sweeps `hand` compared: 3 common cases" in text
+    assert f"Left out: 0 case(s) only in {before}, 1 only in {after}." in text
+    rows = {
+        line.split(" | ")[0].lstrip("| "): line.split(" | ")[1:]
+        for line in text.splitlines()
+        if line.startswith("| ")
+    }
+    # Before: a passes all, b misses contact and U (4x), c the force (4.6 N).
+    # After: b keeps contact, c is under 4.5 N but U falls only 3x.
+    assert rows["all three criteria"] == ["1/3", "1/3 |"]
+    assert rows["contact >= 90 % after the first touch"] == ["2/3", "3/3 |"]
+    assert rows["largest contact force <= 1.5x the limit"] == ["2/3", "3/3 |"]
+    assert rows["U falls >= 5x from 1 m to the end"] == ["2/3", "1/3 |"]
+    assert rows["largest contact force, median"] == [
+        "4.40 N (worst 4.60 N, `c`)",
+        "3.10 N (worst 4.40 N, `c`) |",
+    ]
+    assert rows["commanded torque / effort limit, median"] == [
+        "1.20 (worst 2.00, `c`); over a limit in 2/3",
+        "0.20 (worst 0.30, `c`); over a limit in 0/3 |",
+    ]
+    # Paired: force lower in a (-1.4) and c (-0.2), equal in b; contact up
+    # 7 points in b; Hausdorff up 1 cm in a; U's fall down from 6x to 3x in c.
+    assert rows["largest contact force"] == ["2", "0", "1", "-0.20 N |"]
+    assert rows["contact after the first touch"] == ["1", "0", "2", "+0.0 % |"]
+    assert rows["Hausdorff at the end"] == ["0", "1", "2", "+0.00 cm |"]
+    assert rows["U at 1 m / U at the end"] == ["0", "1", "2", "+0.00x |"]
+    changed = [line for line in text.splitlines() if line.startswith("| `")]
+    assert changed == [
+        f"| `b` | {sweep_module.CRITERIA['contact']} | FAIL 85.0 % | pass 92.0 % |",
+        f"| `c` | {sweep_module.CRITERIA['force']} | FAIL 4.60 N | pass 4.40 N |",
+        f"| `c` | {sweep_module.CRITERIA['u_drop']} | pass 6.0x | FAIL 3.0x |",
+    ]
+
+
+def test_cli_compares_two_sweeps_and_refuses_a_folder_without_one(tmp_path):
+    before, after = _compared_pair(tmp_path)
+    ok = subprocess.run(
+        [*CLI, "sweep", "--compare", str(before), str(after)],
+        capture_output=True,
+        text=True,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert "| all three criteria | 1/3 | 1/3 |" in ok.stdout
+    missing = tmp_path / "nothing"
+    bad = subprocess.run(
+        [*CLI, "sweep", "--compare", str(before), str(missing)],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [
+        f"drake-tactile: error: no sweep in {missing} (sweep.json missing)"
+    ]
 
 
 # Expanding paper_fig3 and robust_cylinder validates 100 and 50 cases with
