@@ -243,13 +243,14 @@ class ControllerConfig:
     # the controller applies both from the step's starting velocity. Cylinder
     # robot only: its wrist's roll-yaw mode near gimbal lock is light enough
     # (kd dt / I > 2) for the explicit damping to amplify (docs/reliability.md).
+    # The shipped cylinder scenarios set it (docs/decisions.md); off here so
+    # that a scenario states it, and the PR2 refuses it.
     implicit_joint_damping: bool = False
     # Which joints implicit_joint_damping moves into the plant: "all", or
     # "wrist" (roll, pitch, yaw only: the light mode is there, and the
     # arm's x, y, z damping, which realises the contact push, stays the
-    # controller's). Neither is the default: on robust_cylinder "all" met
-    # the criteria in 48/50 and "wrist" in 46/50, against 49/50 without
-    # (docs/reliability.md).
+    # controller's). The shipped scenarios use "all": on robust_cylinder
+    # "wrist" met the criteria in 46/50, "all" in 48/50 (docs/reliability.md).
     implicit_damping_joints: str = "all"
     # Compliance weight gamma of eq. (22) [-].
     compliance: float = 1.0

@@ -23,3 +23,9 @@ gp:
 stop:
   max_travel: 8.0
   max_sim_time: 400.0
+controller:
+  # The joints' velocity damping in the plant, which Drake's discrete
+  # solver integrates implicitly (docs/decisions.md): with the damping
+  # computed explicitly at 1 kHz the wrist's light roll-yaw mode near
+  # gimbal lock spins up and the torques commanded exceed the effort limits.
+  implicit_joint_damping: true
