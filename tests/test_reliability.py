@@ -25,6 +25,13 @@ def _log_rows(out):
         return []
 
 
+def _default_sigint():
+    # A suite started in the background by a shell without job control
+    # inherits SIGINT ignored, and so would the run (Python then installs
+    # no KeyboardInterrupt handler): give the run the terminal's default.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(out, *extra):
     return subprocess.Popen(
         [*CLI, "explore", *SHORT, "--out", str(out), *extra],
@@ -32,6 +39,7 @@ def _start(out, *extra):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_default_sigint,
     )
 
 
