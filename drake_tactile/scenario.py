@@ -104,6 +104,8 @@ class SensorConfig:
     # The GP and the strategy take a contact only once the force has stayed
     # above the threshold this long [s] (a debounce against noise crossing
     # it for a reading or two; docs/reliability.md); 0 = at once, the paper.
+    # The shipped cylinder scenarios use 0.005 (docs/decisions.md); the PR2's
+    # were not measured with it.
     contact_confirm_time: float = 0.0
     # When a reading is missing (faults.dropout_*: the driver got no new
     # packet), the GP and the controllers keep the last one that came for

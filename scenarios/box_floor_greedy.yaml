@@ -32,3 +32,8 @@ controller:
   # computed explicitly at 1 kHz the wrist's light roll-yaw mode near
   # gimbal lock spins up and the torques commanded exceed the effort limits.
   implicit_joint_damping: true
+sensor:
+  # A contact counts once the force has stayed above the threshold 5 ms
+  # (docs/decisions.md): a noisy force reading then cannot make a
+  # phantom first contact in free space.
+  contact_confirm_time: 0.005
