@@ -76,6 +76,8 @@ def test_builds_every_shipped_scenario(name, tmp_path):
     expected = set(diagram_module.SUBSYSTEMS)
     if scenario.robot.kind == "pr2":
         expected.add("counterbalance")
+    if scenario.sensor.contact_confirm_time > 0:  # the cylinder scenarios
+        expected.add("contact_confirmation")
     assert subsystem_names(diagram) == expected
     assert diagram.get_name() == "drake_tactile_exploration"
 
