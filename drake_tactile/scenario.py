@@ -104,8 +104,8 @@ class SensorConfig:
     # The GP and the strategy take a contact only once the force has stayed
     # above the threshold this long [s] (a debounce against noise crossing
     # it for a reading or two; docs/reliability.md); 0 = at once, the paper.
-    # The shipped cylinder scenarios use 0.005 (docs/decisions.md); the PR2's
-    # were not measured with it.
+    # The shipped cylinder scenarios but sphere_normal_finding use 0.005
+    # (docs/decisions.md); the PR2's were not measured with it.
     contact_confirm_time: float = 0.0
     # When a reading is missing (faults.dropout_*: the driver got no new
     # packet), the GP and the controllers keep the last one that came for
@@ -245,7 +245,8 @@ class ControllerConfig:
     # the controller applies both from the step's starting velocity. Cylinder
     # robot only: its wrist's roll-yaw mode near gimbal lock is light enough
     # (kd dt / I > 2) for the explicit damping to amplify (docs/reliability.md).
-    # The shipped cylinder scenarios set it (docs/decisions.md); off here so
+    # The shipped cylinder scenarios but sphere_normal_finding set it
+    # (docs/decisions.md); off here so
     # that a scenario states it, and the PR2 refuses it.
     implicit_joint_damping: bool = False
     # Which joints implicit_joint_damping moves into the plant: "all", or

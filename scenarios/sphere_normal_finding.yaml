@@ -35,14 +35,7 @@ gp:
 stop:
   max_travel: 3.0
   max_sim_time: 60.0
-controller:
-  # The joints' velocity damping in the plant, which Drake's discrete
-  # solver integrates implicitly (docs/decisions.md): with the damping
-  # computed explicitly at 1 kHz the wrist's light roll-yaw mode near
-  # gimbal lock spins up and the torques commanded exceed the effort limits.
-  implicit_joint_damping: true
-sensor:
-  # A contact counts once the force has stayed above the threshold 5 ms
-  # (docs/decisions.md): a noisy force reading then cannot make a
-  # phantom first contact in free space.
-  contact_confirm_time: 0.005
+# Unlike the other cylinder scenarios, this one keeps the damping in the
+# controller and no debounce (docs/decisions.md): on
+# sweeps/normal_finding_cylinder.yaml either option alone or both turned
+# 10/10 into 9/10 (ellipsoid_greedy_s0 at 2.00x the shortest path).
