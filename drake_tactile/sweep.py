@@ -57,6 +57,7 @@ __all__ = [
     "CRITERIA",
     "SweepSpec",
     "expand_cases",
+    "load_sweep_index",
     "load_sweep_spec",
     "report",
     "run_sweep",
@@ -712,6 +713,7 @@ def run_sweep(
             flush=True,
         )
     bar = _Bar(len(todo), progress)
+    start = time.monotonic()
     try:
         if todo and ray_address:
             _run_ray(todo, ray_address, workers, bar)
@@ -719,6 +721,12 @@ def run_sweep(
             _run_local(todo, workers, bar)
     finally:
         bar.close()
+    if progress and todo:
+        print(
+            f"Ran {len(todo)} case{'s' if len(todo) > 1 else ''} in "
+            f"{time.monotonic() - start:.0f} s of wall time",
+            flush=True,
+        )
     return report(out, progress=progress)
 
 
@@ -1104,14 +1112,22 @@ def _plot_object(label: str, curves_by_group: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def load_sweep_index(out: str | Path) -> dict:
+    """The index (``sweep.json``) of the sweep written to ``out``: its name
+    and cases. Raises FileNotFoundError, with a one-line message, when
+    ``out`` holds no sweep."""
+    out = Path(out)
+    try:
+        return json.loads((out / "sweep.json").read_text())
+    except (OSError, ValueError):
+        raise FileNotFoundError(f"no sweep in {out} (sweep.json missing)") from None
+
+
 def report(out: str | Path, *, progress: bool = True) -> dict:
     """Rebuilds summary.csv, summary.md and the figures from the finished
     cases of the sweep in ``out``. Returns {"rows": [...], "n_done": ...}."""
     out = Path(out)
-    try:
-        index = json.loads((out / "sweep.json").read_text())
-    except (OSError, ValueError):
-        raise FileNotFoundError(f"no sweep in {out} (sweep.json missing)") from None
+    index = load_sweep_index(out)
     rows, curves = [], {}
     for case in index["cases"]:
         case_dir = out / "cases" / case["case_id"]

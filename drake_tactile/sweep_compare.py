@@ -21,12 +21,11 @@ case id and writes, as Markdown,
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from drake_tactile.sweep import CRITERIA, case_row
+from drake_tactile.sweep import CRITERIA, case_row, load_sweep_index
 
 __all__ = ["compare_sweeps", "sweep_rows"]
 
@@ -35,13 +34,11 @@ def sweep_rows(out: str | Path) -> tuple[str, dict[str, dict]]:
     """(name, {case_id: summary row}) of the sweep in ``out``, from its
     cases' run.json files (as ``drake-tactile sweep --report`` reads them)."""
     out = Path(out)
-    try:
-        index = json.loads((out / "sweep.json").read_text())
-    except (OSError, ValueError):
-        raise FileNotFoundError(f"no sweep in {out} (sweep.json missing)") from None
-    rows = {}
-    for case in index["cases"]:
-        rows[case["case_id"]] = case_row(case, out / "cases" / case["case_id"])
+    index = load_sweep_index(out)
+    rows = {
+        case["case_id"]: case_row(case, out / "cases" / case["case_id"])
+        for case in index["cases"]
+    }
     return index["name"], rows
 
 

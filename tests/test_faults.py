@@ -299,6 +299,43 @@ def test_contact_confirmation_needs_a_sustained_force():
     assert all(flags[k] == 0.0 for k in range(200, 300))  # cleared at once
 
 
+def test_contact_confirmation_follows_its_rule_on_a_random_force():
+    # The rule written out, on a random force held for one 1 ms step each:
+    # the flag is 1 at step k exactly when |f| > 1 N at k and at each of
+    # the n = 5 periodic updates before it (steps k - 5 .. k - 1).
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from drake_tactile.systems.tactile_sensor import ContactConfirmation
+
+    rng = np.random.default_rng(3)
+    steps = 400
+    force = rng.normal(size=(3, steps + 1))
+    force *= np.where(rng.random(steps + 1) < 0.85, 2.0, 0.2) / np.linalg.norm(
+        force, axis=0
+    )
+    above = np.linalg.norm(force, axis=0) > 1.0
+    builder = DiagramBuilder()
+    source = builder.AddSystem(
+        TrajectorySource(
+            PiecewisePolynomial.ZeroOrderHold(1e-3 * np.arange(steps + 1), force)
+        )
+    )
+    confirm = builder.AddSystem(
+        ContactConfirmation(force_threshold=1.0, confirm_time=0.005, period=1e-3)
+    )
+    builder.Connect(source.get_output_port(), confirm.GetInputPort("contact_force"))
+    simulator = Simulator(builder.Build())
+    flags, expected = [], []
+    for k in range(1, steps):
+        simulator.AdvanceTo(k * 1e-3)
+        context = confirm.GetMyContextFromRoot(simulator.get_context())
+        flags.append(confirm.GetOutputPort("in_contact").Eval(context)[0])
+        expected.append(float(k >= 5 and above[k - 5 : k + 1].all()))
+    assert flags == expected
+    assert 0 < sum(flags) < above.sum()  # the rule bites both ways here
+
+
 def test_reading_hold_keeps_the_last_reading_for_the_hold_time():
     from pydrake.systems.primitives import MatrixGain, TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial

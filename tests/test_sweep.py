@@ -5,6 +5,7 @@ import csv
 import dataclasses as dc
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -181,6 +182,7 @@ def smoke_sweep(tmp_path_factory):
 def test_smoke_sweep_runs_end_to_end(smoke_sweep):
     out, result = smoke_sweep
     assert "4 cases, 0 already finished, 4 to run on 2 processes" in result.stdout
+    assert re.search(r"^Ran 4 cases in \d+ s of wall time$", result.stdout, re.M)
     rows = _rows(out / "summary.csv")
     assert [r["case_id"] for r in rows] == [
         "sphere_greedy_s0",

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake import symbolic
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.systems.primitives import SymbolicVectorSystem
 from pydrake.systems.sensors import Accelerometer
 
 from drake_tactile.scenario import SensorConfig
@@ -235,7 +237,7 @@ class TactileSensor(LeafSystem):
         output.SetFromVector(self._reading.Eval(context)[2])
 
 
-class ContactConfirmation(LeafSystem):
+class ContactConfirmation(Diagram):
     """The contact flag, set only once the force has stayed above the
     threshold for ``confirm_time`` [s] (counted at every plant step) and
     cleared at once when it falls below: a debounce against noise that
@@ -243,6 +245,13 @@ class ContactConfirmation(LeafSystem):
     per-axis force noise crossed the 1 N threshold at a 5 Hz sample during
     the approach and the GP started from a phantom surface in free space
     (docs/reliability.md).
+
+    With n = confirm_time / period and c the number of periodic updates in
+    a row (at most n) that saw the force above the threshold, the flag is 1
+    when the force is above it now and c = n. The rule is one Drake
+    ``SymbolicVectorSystem`` (c+ = above ? min(c + 1, n) : 0), evaluated in
+    C++, so nothing of it runs in Python at the plant's 1 kHz
+    (docs/performance.md: 17 us per step as a Python LeafSystem, 3 us so).
 
     .. pydrake_system::
 
@@ -255,36 +264,29 @@ class ContactConfirmation(LeafSystem):
 
     def __init__(self, *, force_threshold: float, confirm_time: float, period: float):
         super().__init__()
-        self._threshold = float(force_threshold)
-        self._needed = max(1, round(float(confirm_time) / float(period)))
-        self._force = self.DeclareVectorInputPort("contact_force", 3)
-        self._count = self.DeclareDiscreteState(1)  # steps above the threshold
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "in_contact",
-            1,
-            self._calc,
-            prerequisites_of_calc={
-                self.discrete_state_ticket(self._count),
-                self.input_port_ticket(self._force.get_index()),
-            },
+        needed = float(max(1, round(float(confirm_time) / float(period))))
+        force = symbolic.MakeVectorVariable(3, "contact_force")
+        count = symbolic.Variable("steps_above")
+        magnitude = symbolic.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2)
+        above = magnitude > float(force_threshold)
+        rule = SymbolicVectorSystem(
+            state=[count],
+            input=force,
+            dynamics=[
+                symbolic.if_then_else(above, symbolic.min(count + 1.0, needed), 0.0)
+            ],
+            output=[
+                symbolic.if_then_else(
+                    symbolic.logical_and(above, count >= needed), 1.0, 0.0
+                )
+            ],
+            time_period=float(period),
         )
-
-    def _above(self, context) -> bool:
-        f = self._force.Eval(context)
-        return float(np.sqrt(f @ f)) > self._threshold
-
-    def _update(self, context, discrete_state):
-        count = context.get_discrete_state(self._count)[0]
-        count = count + 1.0 if self._above(context) else 0.0
-        discrete_state.get_mutable_vector(self._count).SetAtIndex(
-            0, min(count, float(self._needed))
-        )
-
-    def _calc(self, context, output):
-        count = context.get_discrete_state(self._count)[0]
-        confirmed = self._above(context) and count >= self._needed
-        output.SetAtIndex(0, float(confirmed))
+        builder = DiagramBuilder()
+        builder.AddNamedSystem("confirmation_rule", rule)
+        builder.ExportInput(rule.get_input_port(), "contact_force")
+        builder.ExportOutput(rule.get_output_port(), "in_contact")
+        builder.BuildInto(self)
 
 
 class ReadingHold(LeafSystem):
