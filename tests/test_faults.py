@@ -268,31 +268,39 @@ def test_dropouts_on_top_of_the_other_faults_keep_the_force_bounded(tmp_path):
     assert np.all(np.isfinite(u)) and u[-1] < u[0]
 
 
-def test_contact_confirmation_needs_a_sustained_force():
+def _confirmation_flags(breaks, values, steps: int) -> dict[int, float]:
+    """ContactConfirmation's flag (1 N, 5 ms, 1 kHz) at each step k in
+    1 .. steps - 1, fed the force held piecewise as ``values`` (3, m) from
+    ``breaks`` (m,)."""
     from pydrake.systems.primitives import TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
     from drake_tactile.systems.tactile_sensor import ContactConfirmation
 
-    # 3 N along z for one step at 0.05 s (a noise spike), then from 0.100 s
-    # to 0.200 s (a contact); zero otherwise.
-    breaks = [0.0, 0.05, 0.051, 0.1, 0.2, 0.3]
-    values = np.zeros((3, len(breaks)))
-    values[2, [1, 3]] = 3.0
-    force = PiecewisePolynomial.ZeroOrderHold(breaks, values)
     builder = DiagramBuilder()
-    source = builder.AddSystem(TrajectorySource(force))
+    source = builder.AddSystem(
+        TrajectorySource(PiecewisePolynomial.ZeroOrderHold(breaks, values))
+    )
     confirm = builder.AddSystem(
         ContactConfirmation(force_threshold=1.0, confirm_time=0.005, period=1e-3)
     )
     builder.Connect(source.get_output_port(), confirm.GetInputPort("contact_force"))
     simulator = Simulator(builder.Build())
     flags = {}
-    for k in range(1, 300):
-        t = k * 1e-3
-        simulator.AdvanceTo(t)
+    for k in range(1, steps):
+        simulator.AdvanceTo(k * 1e-3)
         context = confirm.GetMyContextFromRoot(simulator.get_context())
         flags[k] = confirm.GetOutputPort("in_contact").Eval(context)[0]
+    return flags
+
+
+def test_contact_confirmation_needs_a_sustained_force():
+    # 3 N along z for one step at 0.05 s (a noise spike), then from 0.100 s
+    # to 0.200 s (a contact); zero otherwise.
+    breaks = [0.0, 0.05, 0.051, 0.1, 0.2, 0.3]
+    values = np.zeros((3, len(breaks)))
+    values[2, [1, 3]] = 3.0
+    flags = _confirmation_flags(breaks, values, 300)
     assert all(flags[k] == 0.0 for k in range(40, 60))  # the spike is ignored
     assert all(flags[k] == 0.0 for k in range(100, 104))  # not yet confirmed
     assert all(flags[k] == 1.0 for k in range(105, 200))  # confirmed
@@ -303,11 +311,6 @@ def test_contact_confirmation_follows_its_rule_on_a_random_force():
     # The rule written out, on a random force held for one 1 ms step each:
     # the flag is 1 at step k exactly when |f| > 1 N at k and at each of
     # the n = 5 periodic updates before it (steps k - 5 .. k - 1).
-    from pydrake.systems.primitives import TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
-
-    from drake_tactile.systems.tactile_sensor import ContactConfirmation
-
     rng = np.random.default_rng(3)
     steps = 400
     force = rng.normal(size=(3, steps + 1))
@@ -315,23 +318,9 @@ def test_contact_confirmation_follows_its_rule_on_a_random_force():
         force, axis=0
     )
     above = np.linalg.norm(force, axis=0) > 1.0
-    builder = DiagramBuilder()
-    source = builder.AddSystem(
-        TrajectorySource(
-            PiecewisePolynomial.ZeroOrderHold(1e-3 * np.arange(steps + 1), force)
-        )
-    )
-    confirm = builder.AddSystem(
-        ContactConfirmation(force_threshold=1.0, confirm_time=0.005, period=1e-3)
-    )
-    builder.Connect(source.get_output_port(), confirm.GetInputPort("contact_force"))
-    simulator = Simulator(builder.Build())
-    flags, expected = [], []
-    for k in range(1, steps):
-        simulator.AdvanceTo(k * 1e-3)
-        context = confirm.GetMyContextFromRoot(simulator.get_context())
-        flags.append(confirm.GetOutputPort("in_contact").Eval(context)[0])
-        expected.append(float(k >= 5 and above[k - 5 : k + 1].all()))
+    by_step = _confirmation_flags(1e-3 * np.arange(steps + 1), force, steps)
+    flags = [by_step[k] for k in range(1, steps)]
+    expected = [float(k >= 5 and above[k - 5 : k + 1].all()) for k in range(1, steps)]
     assert flags == expected
     assert 0 < sum(flags) < above.sum()  # the rule bites both ways here
 
