@@ -23,19 +23,38 @@ Baselines, the same plant and scene with no exploration system in the loop:
 
 Prints each diagram's wall time and real-time factor and, as its last line,
 the loop's cost over each baseline. Machines here are noisy: compare ratios.
+
+``--breakdown`` runs the loop once more with a timer around every Python
+method of the project's systems (``drake_tactile.systems``) and prints
+each system's self time per plant step (a callback's time less that of
+the Python callbacks it calls; the C++ work it triggers, such as the
+plant's contact results on the sensor's first read, counts as its own),
+then the budget the issue's real-time factor target (2 on the box, 1.5
+on the PR2) leaves the exploration systems on this machine: 1 / target
+less the replay's wall time per simulated second. The timers add about
+a microsecond per call; the timed runs above have none.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
+import contextlib
+import importlib
+import inspect
 import os
+import pkgutil
 import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 from pydrake.systems.analysis import Simulator  # noqa: E402
-from pydrake.systems.framework import DiagramBuilder, EventStatus  # noqa: E402
+from pydrake.systems.framework import (  # noqa: E402
+    DiagramBuilder,
+    EventStatus,
+    LeafSystem,
+)
 from pydrake.systems.primitives import (  # noqa: E402
     ConstantVectorSource,
     TrajectorySource,
@@ -47,6 +66,9 @@ from drake_tactile.diagram import (  # noqa: E402
     build_exploration_diagram,
 )
 from drake_tactile.scenario import load_scenario  # noqa: E402
+
+#: The issue's real-time factor targets, per robot.
+TARGET_REALTIME_FACTOR = {"box": 2.0, "pr2": 1.5}
 
 
 def _timed(diagram, end_time: float, monitor=None) -> tuple[float, np.ndarray]:
@@ -162,7 +184,114 @@ def constant_diagram(scenario):
     return builder.Build()
 
 
-def measure(scenario_name: str, whole: bool, sim_time: float) -> tuple[float, float]:
+def _project_leaf_systems() -> list[type]:
+    """The LeafSystem classes of ``drake_tactile.systems``."""
+    import drake_tactile.systems as package
+
+    classes = []
+    for info in pkgutil.iter_modules(package.__path__):
+        module = importlib.import_module(f"{package.__name__}.{info.name}")
+        for _, cls in inspect.getmembers(module, inspect.isclass):
+            if cls.__module__ == module.__name__ and issubclass(cls, LeafSystem):
+                classes.append(cls)
+    return classes
+
+
+def _timer(totals: dict, child_time: list):
+    """A decorator factory: ``wrap(key, f)`` adds f's self time and calls
+    to ``totals[key]``; ``child_time`` is the stack of open calls."""
+
+    def wrap(key, method):
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            child_time.append(0.0)
+            try:
+                return method(*args, **kwargs)
+            finally:
+                elapsed = time.perf_counter() - start
+                entry = totals[key]
+                entry[0] += elapsed - child_time.pop()
+                entry[1] += 1
+                if child_time:
+                    child_time[-1] += elapsed
+
+        return timed
+
+    return wrap
+
+
+def timer_overhead(calls: int = 20000) -> float:
+    """The self time [s] the timer records per call of a function that does
+    nothing: its own cost inside the timed interval, taken off each
+    method's total by :func:`callback_breakdown`."""
+    totals: dict[str, list] = collections.defaultdict(lambda: [0.0, 0])
+    nothing = _timer(totals, [])("nothing", lambda: None)
+    for _ in range(calls):
+        nothing()
+    return totals["nothing"][0] / calls
+
+
+@contextlib.contextmanager
+def timed_callbacks():
+    """Within it, every private method of the project's LeafSystems
+    (``_calc_actuation``, ``_update`` ...) adds its self time [s] and its
+    calls to the dict it yields, keyed ``"Class._method"``: [seconds,
+    calls]. Systems must be built inside it (Drake keeps the callbacks it
+    was given at construction). The methods are restored on exit."""
+    totals: dict[str, list] = collections.defaultdict(lambda: [0.0, 0])
+    wrap = _timer(totals, [])
+    originals = []
+    for cls in _project_leaf_systems():
+        for name, member in list(vars(cls).items()):
+            if name.startswith("_") and not name.startswith("__"):
+                if inspect.isfunction(member):
+                    originals.append((cls, name, member))
+                    setattr(cls, name, wrap(f"{cls.__name__}.{name}", member))
+    try:
+        yield totals
+    finally:
+        for cls, name, member in originals:
+            setattr(cls, name, member)
+
+
+def callback_breakdown(scenario, end_time: float) -> tuple[float, dict[str, float]]:
+    """The loop's wall time with the timers on, and each system's Python
+    self time [s] up to ``end_time``: summed over its methods, less the
+    timer's own cost per call (:func:`timer_overhead`)."""
+    overhead = timer_overhead()
+    with timed_callbacks() as totals:
+        wall, _ = _timed(build_exploration_diagram(scenario), end_time)
+    per_system: dict[str, float] = collections.defaultdict(float)
+    for key, (seconds, calls) in totals.items():
+        per_system[key.split(".")[0]] += max(seconds - calls * overhead, 0.0)
+    return wall, dict(per_system)
+
+
+def print_breakdown(scenario, end: float, replay_wall: float, label: str) -> None:
+    """Prints :func:`callback_breakdown` per plant step, and the budget the
+    issue's real-time factor target leaves the exploration systems."""
+    steps = round(end / scenario.time_step)
+    wall, per_system = callback_breakdown(scenario, end)
+    total = sum(per_system.values())
+    print(f"  Python self time per plant step (a run with timers: {wall:.2f} s):")
+    for name, seconds in sorted(per_system.items(), key=lambda kv: -kv[1]):
+        print(f"    {name:<40}{1e6 * seconds / steps:>8.1f} us")
+    print(f"    {'all':<40}{1e6 * total / steps:>8.1f} us")
+    target = TARGET_REALTIME_FACTOR.get(label)
+    if target is None:
+        return
+    budget = 1.0 / target - replay_wall / end  # s per simulated s
+    print(
+        f"  real-time factor {target:g} leaves the exploration systems "
+        f"{1e6 * budget / steps * end:.0f} us per plant step beyond the plant "
+        f"(the replay runs at {end / replay_wall:.2f}); their Python alone "
+        f"took {1e6 * total / steps:.0f} us"
+    )
+
+
+def measure(
+    scenario_name: str, whole: bool, sim_time: float, breakdown: bool = False
+) -> tuple[float, float]:
     """Runs one scenario's loop and its baselines and prints their times;
     returns the loop's cost over the replay and over the constant inputs."""
     scenario = load_scenario(scenario_name)
@@ -191,7 +320,16 @@ def measure(scenario_name: str, whole: bool, sim_time: float) -> tuple[float, fl
         "  the replay retraced the loop: "
         + ("final state equal to the bit" if retraced else f"NO (max |dx| {gap:.3g})")
     )
+    if breakdown:
+        print_breakdown(scenario, end, replay_wall, _label(scenario_name, scenario))
     return loop_wall / replay_wall, loop_wall / constant_wall
+
+
+def _label(name: str, scenario) -> str:
+    """``pr2``, ``box`` or the scenario's name, for the last line."""
+    if scenario.robot.kind == "pr2":
+        return "pr2"
+    return "box" if name.startswith("box") else name
 
 
 def main() -> None:
@@ -206,12 +344,16 @@ def main() -> None:
         action="store_true",
         help="a whole run: until the scenario's travel budget or time limit",
     )
+    parser.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="one more loop run, with each Python callback timed (module docstring)",
+    )
     args = parser.parse_args()
     ratios = {}
     for name in args.scenario:
-        robot = load_scenario(name).robot.kind
-        label = "pr2" if robot == "pr2" else "box" if name.startswith("box") else name
-        ratios[label] = measure(name, args.whole, args.sim_time)
+        label = _label(name, load_scenario(name))
+        ratios[label] = measure(name, args.whole, args.sim_time, args.breakdown)
     replay = "  ".join(f"{k} {r:.2f}x" for k, (r, _) in ratios.items())
     constant = "  ".join(f"{k} {c:.2f}x" for k, (_, c) in ratios.items())
     print(f"loop/plant: {replay}  (constant inputs: {constant})")

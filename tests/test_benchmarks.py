@@ -67,3 +67,32 @@ def test_closed_loop_replay_retraces_the_loop_in_contact():
     late = np.concatenate([values[:, :1], values[:, :-1]], axis=1)
     _, late_final = bench._timed(bench.replay_diagram(scenario, times, late), end)
     assert not np.array_equal(late_final, loop_final)
+
+
+def test_closed_loop_breakdown_times_each_callback_once_per_step():
+    """``--breakdown``'s timers see the 1 kHz callbacks once per plant step
+    and the 100 Hz IK once per period, their self times add up to less
+    than the run's wall time, and the systems' methods are restored
+    afterwards (a later diagram runs untimed)."""
+    from drake_tactile.diagram import build_exploration_diagram
+    from drake_tactile.scenario import load_scenario
+    from drake_tactile.systems.joint_controller import JointPdLimitForceController
+
+    bench = _load("closed_loop")
+    original = JointPdLimitForceController._calc_actuation
+    scenario = load_scenario("box_greedy")
+    end = 0.5 + 0.5 * scenario.time_step
+    with bench.timed_callbacks() as totals:
+        assert JointPdLimitForceController._calc_actuation is not original
+        wall, _ = bench._timed(build_exploration_diagram(scenario), end)
+    steps = round(0.5 / scenario.time_step)
+    calls = {key: n for key, (_, n) in totals.items()}
+    # Updates at t = 0, h, ..., 0.5 s; the actuation at every plant step.
+    assert calls["JointPdLimitForceController._update_force"] == steps + 1
+    assert calls["ExplorationMonitor._update"] == steps + 1
+    assert calls["JointPdLimitForceController._calc_actuation"] in (steps, steps + 1)
+    assert calls["TaskSpaceController._update"] == 51
+    seconds = [s for s, _ in totals.values()]
+    assert all(s >= 0.0 for s in seconds) and 0.0 < sum(seconds) < wall
+    assert JointPdLimitForceController._calc_actuation is original
+    assert bench.timer_overhead() > 0.0

@@ -35,11 +35,24 @@ def compliance_projector(p: np.ndarray, gamma: float) -> np.ndarray:
     p = np.asarray(p, dtype=float).reshape(-1)
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
-    P = np.eye(p.shape[0])
+    eye = _identity(p.shape[0])
     pp = float(p @ p)
     if pp > 1e-24:
-        P -= (gamma / pp) * (p[:, None] * p)  # np.outer, without its overhead
-    return P
+        return eye - (gamma / pp) * (p[:, None] * p)  # np.outer, without its overhead
+    return eye.copy()
+
+
+_IDENTITIES: dict[int, np.ndarray] = {}
+
+
+def _identity(n: int) -> np.ndarray:
+    """A read-only ``np.eye(n)``, made once per size (the 1 kHz PD asks for
+    it at every step)."""
+    eye = _IDENTITIES.get(n)
+    if eye is None:
+        eye = _IDENTITIES[n] = np.eye(n)
+        eye.flags.writeable = False
+    return eye
 
 
 def compliant_stiffness(kp_base, p: np.ndarray, gamma: float) -> np.ndarray:
