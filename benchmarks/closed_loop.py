@@ -31,8 +31,12 @@ the Python callbacks it calls; the C++ work it triggers, such as the
 plant's contact results on the sensor's first read, counts as its own),
 then the budget the issue's real-time factor target (2 on the box, 1.5
 on the PR2) leaves the exploration systems on this machine: 1 / target
-less the replay's wall time per simulated second. The timers add about
-a microsecond per call; the timed runs above have none.
+less the replay's wall time per simulated second. The timed run is a
+fourth run: the loop and baseline times above are untimed. The timer's
+own cost inside each timed interval (about 0.3 us per call, measured
+first) is taken off; over whole runs the timed run has taken up to a
+third longer than the untimed loop (docs/performance.md), so read its
+times as upper bounds.
 """
 
 from __future__ import annotations
