@@ -43,7 +43,11 @@ __all__ = [
     "DEFAULT_SAMPLES_PER_M2",
     "SUPPORT_BAND",
     "SurfaceError",
+    "mesh_arrays",
+    "sample_count",
     "surface_error",
+    "true_area",
+    "true_normal",
 ]
 
 DEFAULT_SAMPLES_PER_M2 = 1.0e5
@@ -78,7 +82,8 @@ class SurfaceError:
         return cls(n, n, n, n, n)
 
 
-def _mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(V, F) arrays of a mesh object (``vertices``, ``faces``) or a tuple."""
     if hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
         V, F = mesh.vertices, mesh.faces
     else:
@@ -88,12 +93,14 @@ def _mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
     return V, F
 
 
-def _n_samples(area: float, density: float) -> int:
+def sample_count(area: float, density: float) -> int:
+    """Samples for a surface of ``area`` at ``density``, clamped to a range."""
     n = int(math.ceil(area * density)) if area > 0 else 0
     return int(min(_MAX_SAMPLES, max(_MIN_SAMPLES, n))) if n > 0 else 0
 
 
-def _true_area(obj) -> float:
+def true_area(obj) -> float:
+    """The object's surface area (from its mesh where it has no formula)."""
     try:
         return float(obj.area)
     except (AttributeError, NotImplementedError):
@@ -120,7 +127,7 @@ def surface_error(
     """
     if not samples_per_m2 > 0:
         raise ValueError(f"samples_per_m2 must be positive, got {samples_per_m2!r}")
-    V, F = _mesh_arrays(mesh)
+    V, F = mesh_arrays(mesh)
     if len(F) == 0 or len(V) == 0:
         return SurfaceError.nan()
     rng = np.random.default_rng(seed)
@@ -130,7 +137,7 @@ def surface_error(
     used = np.unique(F)
     est_pts = [V[used]]
     areas = face_areas(V, F)
-    n_est = _n_samples(float(areas.sum()), samples_per_m2)
+    n_est = sample_count(float(areas.sum()), samples_per_m2)
     if n_est:
         est_pts.append(sample_triangles(V, F, n_est, rng))
     E = np.concatenate(est_pts)
@@ -143,7 +150,7 @@ def surface_error(
     d_et = np.abs(obj.signed_distance(E)) if len(E) else np.zeros(0)
 
     # ---- truth -> estimate -------------------------------------------------
-    n_true = _n_samples(_true_area(obj), samples_per_m2)
+    n_true = sample_count(true_area(obj), samples_per_m2)
     T = obj.sample_surface(n_true, rng, include_support=not ignore_support)
     if z_min is not None:
         T = T[T[:, 2] >= z_min]

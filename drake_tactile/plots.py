@@ -77,17 +77,28 @@ def _lambert(verts, faces, elev: float, azim: float) -> np.ndarray:
 
 
 def plot_surface(
-    mesh, true_vertices, true_faces, prior_variance: float, path: Path, title: str = ""
+    mesh,
+    true_vertices,
+    true_faces,
+    prior_variance: float,
+    path: Path,
+    title: str = "",
+    *,
+    unlearned=None,
+    coverage: float | None = None,
 ) -> Path:
     """Writes ``surface.png``: the learned surface coloured by its GP variance
     (red high, blue low, as in Meshcat) above the true object, from two
-    viewpoints, on the same axes.
+    viewpoints, on the same axes; on the true object, the reachable surface
+    the run did not learn in orange.
 
     Args:
         mesh: the learned SurfaceMesh (with ``variance``).
         true_vertices, true_faces: the true object's triangle mesh.
         prior_variance: the variance that maps to full red (the GP prior's).
         path: the PNG to write.
+        unlearned: (k, 3) reachable true points not learned (coverage.py).
+        coverage: the run's coverage, for the panel's title.
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -101,8 +112,15 @@ def plot_surface(
     centre, half = 0.5 * (lower + upper), 0.5 * float(np.max(upper - lower))
     fig = plt.figure(figsize=(9, 8))
     views = ((25, -60), (25, 120))
+    truth = "true object"
+    U = np.zeros((0, 3)) if unlearned is None else np.asarray(unlearned).reshape(-1, 3)
+    if unlearned is not None:
+        truth += ", orange: reachable, not learned"
+        if coverage is not None:
+            truth += f" (coverage {100 * coverage:.0f} %)"
+    U = U[:: max(1, -(-len(U) // 4000))]
     for row, (what, verts, faces) in enumerate(
-        (("learned surface, coloured by GP variance", V, F), ("true object", TV, TF))
+        (("learned surface, coloured by GP variance", V, F), (truth, TV, TF))
     ):
         for col, (elev, azim) in enumerate(views):
             ax = fig.add_subplot(2, 2, 2 * row + col + 1, projection="3d")
@@ -120,9 +138,11 @@ def plot_surface(
                         edgecolor="none",
                         linewidth=0.0,
                         antialiased=False,
-                        alpha=1.0,
+                        alpha=1.0 if row == 0 or not len(U) else 0.3,
                     )
                 )
+            if row == 1 and len(U):
+                ax.scatter(*U.T, s=4, c="darkorange", depthshade=False, lw=0, alpha=1.0)
             for axis, c in zip("xyz", centre, strict=True):
                 getattr(ax, f"set_{axis}lim")(c - half, c + half)
             ax.set_box_aspect((1, 1, 1))

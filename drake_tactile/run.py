@@ -28,11 +28,13 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
+from drake_tactile.coverage import RunCoverage, reach_of, score_run
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.faults import nudge_moves
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
 from drake_tactile.probing import LIFT_COST, probing_bounds, run_point_probing
+from drake_tactile.robots.registry import get_robot
 from drake_tactile.scenario import (
     PROBING_STRATEGIES,
     Scenario,
@@ -43,7 +45,7 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 from drake_tactile.systems.sensor_faults import nudge_object
-from drake_tactile.systems.visualizer import camera_pose
+from drake_tactile.systems.visualizer import camera_pose, show_unlearned
 
 # Chordal tolerance of the true object's mesh in surface.png [m].
 SURFACE_PNG_CHORD = 3e-3
@@ -74,6 +76,9 @@ class Sample:
     contact_force_n: float
     acquisition: float | None = None
     goal_index: int | None = None
+    # Share of the reachable true surface learned so far (coverage.py),
+    # filled in when the run ends.
+    coverage: float | None = None
 
 
 class _RunLog:
@@ -452,6 +457,21 @@ def run(
     except Exception as e:  # keep what was learned; say what failed
         errors_after.append(f"final scoring: {type(e).__name__}: {first_line(e)}")
         pending_error = pending_error or e
+    coverage = None
+    try:
+        coverage = _score_coverage(
+            scenario,
+            obj,
+            final_mesh,
+            gp.points,
+            gp.values,
+            [s.n_points for s in samples],
+        )
+        for sample, value in zip(samples, coverage.curve, strict=True):
+            sample.coverage = value
+    except Exception as e:  # keep what was learned; say what failed
+        errors_after.append(f"coverage: {type(e).__name__}: {first_line(e)}")
+        pending_error = pending_error or e
     first_contact = _finite_or_none(t0 + port("first_contact_time")[0])
     after = [
         s for s in samples if first_contact is not None and s.time_s >= first_contact
@@ -480,6 +500,7 @@ def run(
         "final_mean_distance_m": (
             _finite_or_none(final_errors.mean) if final_errors else None
         ),
+        **(coverage.summary if coverage else {}),
         "first_contact_time_s": first_contact,
         "max_contact_force_n": float(port("max_contact_force")[0]),
         "force_limit_n": scenario.controller.force_limit,
@@ -509,7 +530,9 @@ def run(
         robot_state = np.array(port("robot_state"))
     except Exception:  # a broken simulation: the model is kept, not the robot
         robot_state = None
-    failure = _write_outputs(out, record, gp, final_mesh, meshcat, obj, robot_state)
+    failure = _write_outputs(
+        out, record, gp, final_mesh, meshcat, obj, robot_state, coverage
+    )
     if pending_error is not None:
         raise pending_error
     if failure is not None:
@@ -580,6 +603,11 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
             z_min=scenario.strategy.z_limit,
             seed=scenario.seed,
         )
+    coverage = _score_coverage(
+        scenario, obj, mesh, gp.points, gp.values, [x["n_points"] for x in samples]
+    )
+    for sample, value in zip(samples, coverage.curve, strict=True):
+        sample["coverage"] = value
     wall = time.perf_counter() - start
     summary = {
         "stop_reason": (
@@ -602,6 +630,7 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
         ),
         "final_p95_m": _finite_or_none(errors.p95) if errors else None,
         "final_mean_distance_m": _finite_or_none(errors.mean) if errors else None,
+        **coverage.summary,
         "first_contact_time_s": None,
         "max_contact_force_n": None,
         "force_limit_n": scenario.controller.force_limit,
@@ -617,10 +646,51 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
         "samples": samples,
         "summary": summary,
     }
-    failure = _write_outputs(out, record, gp, mesh, None, obj)
+    failure = _write_outputs(out, record, gp, mesh, None, obj, coverage=coverage)
     if failure is not None:
         raise failure
     return record
+
+
+def _score_coverage(scenario, obj, mesh, points, values, counts) -> RunCoverage:
+    """Coverage and the shape scores of a run (coverage.score_run) with the
+    scenario's reach and the robot's probe, from the GP's data ``points`` /
+    ``values`` in the order they came, and the coverage after each of
+    ``counts`` observations."""
+    radius = get_robot(scenario.robot.kind).probe_radius(scenario)
+    return score_run(
+        obj,
+        reach_of(scenario, radius),
+        mesh,
+        np.asarray(points),
+        np.asarray(values),
+        counts,
+        length_scale=scenario.gp.length_scale,
+        z_min=scenario.strategy.z_limit,
+        seed=scenario.seed,
+    )
+
+
+def coverage_of_run(out_dir: str | Path, record: dict) -> RunCoverage:
+    """Coverage and the shape scores of a finished run in ``out_dir`` whose
+    ``record`` (its run.json) has none: a run from before they existed.
+    Scored from the folder's scenario.yaml, data.npz and surface.obj, the
+    curve over the record's samples."""
+    from drake_tactile.geometry import load_mesh
+
+    out = Path(out_dir)
+    scenario = load_scenario(out / SCENARIO_FILE)
+    data = np.load(out / "data.npz")
+    try:
+        V, F = load_mesh(out / "surface.obj")
+    except ValueError:  # an empty surface
+        V, F = np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+
+    counts = [int(x["n_points"]) for x in record["samples"]]
+    obj = scenario_object(scenario)
+    return _score_coverage(
+        scenario, obj, (V, F), data["points"], data["targets"], counts
+    )
 
 
 def _fault_summary(diagram, context, faults, gp) -> dict:
@@ -703,11 +773,19 @@ def write_text_atomic(path: Path, text: str) -> None:
 
 
 def _write_outputs(
-    out: Path, record: dict, gp, mesh: SurfaceMesh, meshcat, obj, robot_state=None
+    out: Path,
+    record: dict,
+    gp,
+    mesh: SurfaceMesh,
+    meshcat,
+    obj,
+    robot_state=None,
+    coverage: RunCoverage | None = None,
 ) -> Exception | None:
     """Writes run.json, data.npz and surface.obj (atomically), then the plots
-    (surface.png: the learned surface beside the true object ``obj``) and the
-    Meshcat recording. A failure in those later stages is recorded in
+    (surface.png: the learned surface beside the true object ``obj``, with
+    the reachable part not learned marked) and the Meshcat recording (the
+    same marks as a point cloud). A failure in those later stages is recorded in
     run.json's ``summary.errors`` and returned, not raised."""
     write_text_atomic(out / "run.json", json.dumps(record, indent=1))
     tmp = out / "data.tmp.npz"
@@ -724,14 +802,19 @@ def _write_outputs(
         from drake_tactile.plots import plot_run, plot_surface
 
         plot_run(record, out)
+        unlearned = None if coverage is None else coverage.unlearned
         plot_surface(
             mesh,
             *obj.triangle_mesh(SURFACE_PNG_CHORD),
             1.0 / gp.length_scale,
             out / "surface.png",
             title=record["scenario"]["name"],
+            unlearned=unlearned,
+            coverage=record["summary"].get("coverage"),
         )
         if meshcat is not None:
+            if unlearned is not None:
+                show_unlearned(meshcat, unlearned)
             meshcat.StopRecording()
             meshcat.PublishRecording()
             write_text_atomic(out / "meshcat.html", meshcat.StaticHtml())

@@ -20,8 +20,11 @@ changed. :func:`report` aggregates the finished cases into
 
 The robustness criteria of a sliding case (point probing has no contact
 force and passes none): contact in >= 90 % of the 5 Hz samples after the
-first touch, largest 1 kHz contact force <= 1.5x the limit, and U falling at
-least 5x from 1 m of travel to the end.
+first touch, largest 1 kHz contact force <= 1.5x the limit, U falling at
+least 5x from 1 m of travel to the end, and coverage (the share of the
+object's reachable surface learned, :mod:`drake_tactile.coverage`) at least
+:data:`MIN_COVERAGE` at the end. A run.json written before coverage existed
+is scored from its case's files when the report is built.
 """
 
 import concurrent.futures as cf
@@ -74,10 +77,13 @@ CRITERIA = {
     "contact": "contact >= 90 % after the first touch",
     "force": "largest contact force <= 1.5x the limit",
     "u_drop": "U falls >= 5x from 1 m to the end",
+    "coverage": "coverage >= 90 % of the reachable surface",
 }
 MIN_CONTACT_FRACTION = 0.9
 MAX_FORCE_RATIO = 1.5
 MIN_U_DROP = 5.0
+# Coverage at the end of a run (docs/decisions.md, "Coverage").
+MIN_COVERAGE = 0.9
 # Normal finding (30): a case passes when every desired normal is declared
 # found, the true surface normal at each goal point lies within this angle
 # of n_d, and the travel to each goal is within this multiple of the
@@ -743,6 +749,7 @@ def _curve(record: dict, key: str) -> list[tuple[float, float]]:
         "hausdorff_m": "final_hausdorff_m",
         "p95_m": "final_p95_m",
         "mean_distance_m": "final_mean_distance_m",
+        "coverage": "coverage",
     }[key]
     final = record["summary"].get(final_key)
     travel = float(record["summary"]["travel_m"])
@@ -772,11 +779,24 @@ _KEYS = (
     ("hausdorff", "hausdorff_m"),
     ("p95", "p95_m"),
     ("mean", "mean_distance_m"),
+    ("coverage", "coverage"),
+)
+# The curves drawn in a sweep's figures.
+_PLOTTED = tuple(k for k in _KEYS if k[0] in ("U", "hausdorff", "p95", "coverage"))
+# The shape scores of the final surface (coverage.shape_scores) in a row.
+_SHAPE_KEYS = (
+    "fscore_1cm",
+    "fscore_2cm",
+    "precision_2cm",
+    "recall_2cm",
+    "chamfer_m",
+    "reachable_fraction",
 )
 
 
-def case_row(case: dict, case_dir: Path) -> dict:
-    """One summary.csv row: the case, its figures and its criteria."""
+def case_row(case: dict, case_dir: Path, records: dict | None = None) -> dict:
+    """One summary.csv row: the case, its figures and its criteria; its
+    run.json record goes into ``records[case_id]`` when given."""
     row = {
         "case_id": case["case_id"],
         "group": case["group"],
@@ -801,6 +821,10 @@ def case_row(case: dict, case_dir: Path) -> dict:
             row.update(status="failed", error=f"run.json unreadable: {e}")
     if record is None:
         return row
+    if "coverage" not in record["summary"]:
+        _add_coverage(record, case_dir)
+    if records is not None:
+        records[case["case_id"]] = record
     s = record["summary"]
     row.update(
         stop_reason=s.get("stop_reason"),
@@ -821,6 +845,8 @@ def case_row(case: dict, case_dir: Path) -> dict:
         )
     for level in UNCERTAINTY_LEVELS:
         row[f"travel_to_U_{level:g}_m"] = _travel_to_reach(curves["U"], level)
+    for key in _SHAPE_KEYS:
+        row[key] = s.get(key)
     row["wall_time_s"] = None if status is None else status.get("wall_time_s")
     row["realtime_factor"] = s.get("realtime_factor")
     faults = s.get("faults") or {}  # only runs with a fault switched on
@@ -837,12 +863,29 @@ def case_row(case: dict, case_dir: Path) -> dict:
         row["pass_u_drop"] = bool(
             u1 is not None and u_end is not None and u1 >= MIN_U_DROP * u_end
         )
+        row["pass_coverage"] = bool(
+            s.get("coverage") is not None and s["coverage"] >= MIN_COVERAGE
+        )
         row["pass_all"] = (
-            row["pass_contact"] and row["pass_force"] and (row["pass_u_drop"])
+            row["pass_contact"]
+            and row["pass_force"]
+            and row["pass_u_drop"]
+            and row["pass_coverage"]
         )
     if s.get("normal_goals"):
         row.update(_normal_goal_figures(s["normal_goals"]))
     return row
+
+
+def _add_coverage(record: dict, case_dir: Path) -> None:
+    """Scores the coverage of a run recorded before coverage existed, from
+    its folder (scenario.yaml, data.npz, surface.obj), into ``record``."""
+    from drake_tactile.run import coverage_of_run
+
+    coverage = coverage_of_run(case_dir, record)
+    record["summary"].update(coverage.summary)
+    for sample, value in zip(record["samples"], coverage.curve, strict=True):
+        sample["coverage"] = value
 
 
 def _normal_goal_figures(goals: list[dict]) -> dict:
@@ -945,7 +988,7 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
                 f"| {text} | {_rate(sliding, 'pass_' + key)} |"
                 for key, text in CRITERIA.items()
             ],
-            f"| all three | {_rate(sliding, 'pass_all')} |",
+            f"| all {len(CRITERIA)} | {_rate(sliding, 'pass_all')} |",
             "",
             f"Largest force: {worst['max_contact_force_n']:.2f} N "
             f"({worst['max_contact_force_n'] / worst['force_limit_n']:.2f}x the "
@@ -964,8 +1007,9 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
             "",
             "| group | n | travel [m] | points | contact [%] | max force [N] "
             "| U at 1 m | U at end | Hausdorff at end [cm] | p95 at end [cm] "
-            "| mean at end [cm] | real-time factor | all criteria |",
-            "|" + "---|" * 13,
+            "| mean at end [cm] | coverage [%] | F-score 2 cm | Chamfer [cm] "
+            "| real-time factor | all criteria |",
+            "|" + "---|" * 16,
         ]
         for group, rs in groups.items():
             lines.append(
@@ -978,6 +1022,9 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
                 f"| {_median_iqr([r['hausdorff_end'] for r in rs], '.3g', 100)} "
                 f"| {_median_iqr([r['p95_end'] for r in rs], '.3g', 100)} "
                 f"| {_median_iqr([r['mean_end'] for r in rs], '.3g', 100)} "
+                f"| {_median_iqr([r['coverage_end'] for r in rs], '.0f', 100)} "
+                f"| {_median_iqr([r['fscore_2cm'] for r in rs], '.2f')} "
+                f"| {_median_iqr([r['chamfer_m'] for r in rs], '.2f', 100)} "
                 f"| {_median_iqr([r['realtime_factor'] for r in rs])} "
                 f"| {_rate(rs, 'pass_all')} |"
             )
@@ -989,8 +1036,10 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
             + " | ".join(f"U at {t:g} m" for t in REPORT_TRAVELS)
             + " | "
             + " | ".join(f"Hausdorff at {t:g} m [cm]" for t in REPORT_TRAVELS)
+            + " | "
+            + " | ".join(f"coverage at {t:g} m [%]" for t in REPORT_TRAVELS)
             + " |",
-            "|" + "---|" * (1 + 2 * len(REPORT_TRAVELS)),
+            "|" + "---|" * (1 + 3 * len(REPORT_TRAVELS)),
         ]
         for group, rs in groups.items():
             u = [_median_iqr([r[f"U_{t:g}m"] for r in rs]) for t in REPORT_TRAVELS]
@@ -998,7 +1047,11 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
                 _median_iqr([r[f"hausdorff_{t:g}m"] for r in rs], ".3g", 100)
                 for t in REPORT_TRAVELS
             ]
-            lines.append(f"| {group} | " + " | ".join(u + h) + " |")
+            c = [
+                _median_iqr([r[f"coverage_{t:g}m"] for r in rs], ".0f", 100)
+                for t in REPORT_TRAVELS
+            ]
+            lines.append(f"| {group} | " + " | ".join(u + h + c) + " |")
         hk = [f"travel_to_hausdorff_{100 * v:g}cm_m" for v in HAUSDORFF_LEVELS_M]
         uk = [f"travel_to_U_{v:g}_m" for v in UNCERTAINTY_LEVELS]
         lines += [
@@ -1058,7 +1111,8 @@ def _normal_finding_lines(rows: list[dict]) -> list[str]:
 
 
 def _plot_object(label: str, curves_by_group: dict, path: Path) -> None:
-    """U, Hausdorff and p95 against travel: median and IQR band per group."""
+    """U, Hausdorff, p95 and coverage against travel: median and IQR band
+    per group."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -1068,8 +1122,9 @@ def _plot_object(label: str, curves_by_group: dict, path: Path) -> None:
         ("U", "uncertainty measure U (8)", 1.0, True),
         ("hausdorff", "Hausdorff distance [cm]", 100.0, False),
         ("p95", "95th percentile error [cm]", 100.0, False),
+        ("coverage", "coverage of the reachable surface [%]", 100.0, False),
     )
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    fig, axes = plt.subplots(1, 4, figsize=(18, 4))
     for ax, (name, ylabel, scale, log) in zip(axes, panels, strict=True):
         for group, cases in curves_by_group.items():
             curves = [c[name] for c in cases if c[name]]
@@ -1128,16 +1183,16 @@ def report(out: str | Path, *, progress: bool = True) -> dict:
     cases of the sweep in ``out``. Returns {"rows": [...], "n_done": ...}."""
     out = Path(out)
     index = load_sweep_index(out)
-    rows, curves = [], {}
+    rows, curves, records = [], {}, {}
     for case in index["cases"]:
         case_dir = out / "cases" / case["case_id"]
-        row = case_row(case, case_dir)
+        row = case_row(case, case_dir, records)
         rows.append(row)
         if row["status"] == "done":
-            record = json.loads((case_dir / "run.json").read_text())
+            record = records[case["case_id"]]
             curves.setdefault(case["object_label"], {}).setdefault(
                 " / ".join(case["group"].split(" / ")[1:]) or case["group"], []
-            ).append({name: _curve(record, key) for name, key in _KEYS[:3]})
+            ).append({name: _curve(record, key) for name, key in _PLOTTED})
     _write_csv(rows, out / "summary.csv")
     write_text_atomic(out / "summary.md", _summary_markdown(index["name"], rows))
     figures = []

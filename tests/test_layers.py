@@ -22,6 +22,7 @@ LAYERS = {
     "geometry": 1,
     "objects": 1,
     "metrics": 1,
+    "coverage": 1,
     "acquisition": 1,
     "strategies": 1,
     "probing": 1,

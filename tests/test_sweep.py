@@ -19,6 +19,7 @@ import pytest
 from drake_tactile import sweep as sweep_module
 from drake_tactile.scenario import ScenarioError, load_scenario
 from drake_tactile.sweep import (
+    case_row,
     expand_cases,
     load_sweep_spec,
     report,
@@ -326,10 +327,22 @@ def test_ray_gives_the_same_summary_as_local_workers(smoke_sweep, tmp_path):
 
 # ---- the report ---------------------------------------------------------------
 def _fake_case(
-    out, case_id, group, strategy, *, u, h, contact, force, travel, faults=None
+    out,
+    case_id,
+    group,
+    strategy,
+    *,
+    u,
+    h,
+    contact,
+    force,
+    travel,
+    faults=None,
+    coverage=0.95,
 ):
     """A finished case with a hand-made run.json: U and Hausdorff at the
-    given travels (lists of (travel, value)), summary figures as given."""
+    given travels (lists of (travel, value)), coverage rising linearly to
+    ``coverage``, summary figures as given."""
     d = out / "cases" / case_id
     d.mkdir(parents=True)
     samples = [
@@ -339,8 +352,9 @@ def _fake_case(
             "hausdorff_m": hv,
             "p95_m": hv,
             "mean_distance_m": hv / 2,
+            "coverage": coverage * (k + 1) / len(u),
         }
-        for (t, uv), (_, hv) in zip(u, h, strict=True)
+        for k, ((t, uv), (_, hv)) in enumerate(zip(u, h, strict=True))
     ]
     summary = {
         "travel_m": travel,
@@ -354,6 +368,9 @@ def _fake_case(
         "final_mean_distance_m": h[-1][1] / 2,
         "realtime_factor": 1.0,
         "stop_reason": "travel budget",
+        "coverage": coverage,
+        "fscore_2cm": 0.9,
+        "chamfer_m": 0.01,
     }
     if faults is not None:
         summary["faults"] = faults
@@ -397,6 +414,7 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
             contact=0.85,
             force=3.1,
             travel=3.1,
+            coverage=0.5,
         ),
         _fake_case(
             out,
@@ -408,6 +426,7 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
             contact=0.99,
             force=4.6,
             travel=3.2,
+            coverage=0.92,
         ),
     ]
     (out / "sweep.json").write_text(json.dumps({"name": "hand", "cases": cases}))
@@ -419,6 +438,11 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     assert [rows[k]["pass_contact"] for k in "abc"] == [True, False, True]
     # 1.5x 3 N = 4.5 N.
     assert [rows[k]["pass_force"] for k in "abc"] == [True, True, False]
+    # Coverage >= 90 %: 0.95, 0.5, 0.92; at 1 m the first sample past it
+    # (a: 2/3 of 0.95; b: the second of three samples, 2/3 of 0.5).
+    assert [rows[k]["pass_coverage"] for k in "abc"] == [True, False, True]
+    assert rows["a"]["coverage_1m"] == pytest.approx(0.95 * 2 / 3)
+    assert rows["b"]["coverage_1m"] == pytest.approx(0.5 * 2 / 3)
     assert [rows[k]["pass_all"] for k in "abc"] == [True, False, False]
     # Hausdorff 10 cm first reached at 3.0, 1.0 and 1.5 m; 5 cm at 3.0, never, 3.2.
     assert rows["a"]["travel_to_hausdorff_10cm_m"] == 3.0
@@ -429,13 +453,21 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     # Medians: U at 1 m 0.8 [0.7, 0.9]; U at end 0.1 [0.1, 0.15]; force 4.4.
     assert "| 0.8 [0.7, 0.9] | 0.1 [0.1, 0.15] |" in text
     assert "| 4.4 [3.75, 4.5] |" in text
-    assert "| all three | 33 % (1/3) |" in text
+    assert "| all 4 | 33 % (1/3) |" in text
+    assert "| coverage >= 90 % of the reachable surface | 67 % (2/3) |" in text
     # Travel to 10 cm: median of (3.0, 1.0, 1.5) = 1.5; to 5 cm: (3.0, inf,
     # 3.2) -> 3.2 with 2 of 3 reaching it; to 2 cm: only c -> not within budget.
     assert "| 1.50 (3/3) | 3.20 (2/3) | not within budget (1/3) |" in text
     assert "4.60 N (1.53x the limit) in `c`" in text
     csv_rows = _rows(out / "summary.csv")
     assert [r["pass_all"] for r in csv_rows] == ["True", "False", "False"]
+    # Case a with 85 % coverage meets the other three criteria but not all.
+    record = json.loads((out / "cases" / "a" / "run.json").read_text())
+    record["summary"]["coverage"] = 0.85
+    (out / "cases" / "a" / "run.json").write_text(json.dumps(record))
+    row = case_row(cases[0], out / "cases" / "a")
+    assert row["pass_u_drop"] and row["pass_contact"] and row["pass_force"]
+    assert not row["pass_coverage"] and not row["pass_all"]
 
 
 def _compared_pair(tmp_path):

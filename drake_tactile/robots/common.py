@@ -129,9 +129,13 @@ class Robot:
     3. ``add_systems(builder, plant, spec, handles)`` once the exploration
        systems are wired: anything else the robot needs in the diagram (the
        PR2's counterbalance on the applied generalized force input).
+
+    ``probe_radius(scenario) -> float`` is the probe's radius [m] without
+    building a plant (coverage scores where the probe's centre can be).
     """
 
     kind: str
     add_to_plant: Callable[[Any, Any], Any]
     make_spec: Callable[[Any, Any, Any], RobotSpec]
+    probe_radius: Callable[[Any], float]
     add_systems: Callable[[Any, Any, RobotSpec, Any], None] = no_extra_systems

@@ -90,4 +90,9 @@ def make_spec(plant, scenario, handles) -> RobotSpec:
     )
 
 
-ROBOT = Robot(kind="cylinder", add_to_plant=add_to_plant, make_spec=make_spec)
+ROBOT = Robot(
+    kind="cylinder",
+    add_to_plant=add_to_plant,
+    make_spec=make_spec,
+    probe_radius=lambda scenario: CYLINDER_TIP_RADIUS,
+)

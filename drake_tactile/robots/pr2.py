@@ -681,7 +681,11 @@ def add_systems(builder, plant, spec: RobotSpec, handles: Pr2Handles):
 
 
 ROBOT = Robot(
-    kind="pr2", add_to_plant=add_to_plant, make_spec=make_spec, add_systems=add_systems
+    kind="pr2",
+    add_to_plant=add_to_plant,
+    make_spec=make_spec,
+    add_systems=add_systems,
+    probe_radius=lambda scenario: DEFAULT_BALL_RADIUS,
 )
 
 
