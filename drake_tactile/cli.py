@@ -128,6 +128,8 @@ def _explore(args) -> int:
         f"Done ({s['stop_reason']}): travel {s['travel_m']:.2f} m, "
         f"{s['n_points']} points, U {fmt(s['final_uncertainty'], '.4f')}, "
         f"Hausdorff {fmt(s['final_hausdorff_m'], '.3f', ' m')}, "
+        f"coverage {fmt(s.get('coverage'), '.0f', ' %', 100.0)}, "
+        f"F-score at 2 cm {fmt(s.get('fscore_2cm'), '.2f')}, "
         f"contact {fmt(s['contact_fraction'], '.0f', ' %', 100.0)}, "
         f"max force {fmt(s['max_contact_force_n'], '.2f', ' N')}, "
         f"real-time factor {fmt(s['realtime_factor'], '.2f')}"

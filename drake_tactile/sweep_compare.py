@@ -5,9 +5,10 @@ project's rule: pass rate, median and worst case, from the same day).
 :func:`compare_sweeps` pairs the finished cases of two sweep folders by
 case id and writes, as Markdown,
 
-- per sweep: the pass count of each robustness criterion and of all three,
+- per sweep: the pass count of each robustness criterion and of all four,
   the largest contact force (median and worst, with its case), the lowest
-  contact fraction, U's fall from 1 m to the end, Hausdorff at the end, and,
+  contact fraction, U's fall from 1 m to the end, coverage, the F-score at
+  2 cm and Hausdorff at the end, and,
   for fault runs, the commanded torque over the effort limit and the GP's
   condition number;
 - paired over the common cases: in how many the second sweep is lower
@@ -83,7 +84,7 @@ def _figures(rows: list[dict]) -> list[tuple[str, str]]:
     done = [r for r in rows if r["status"] == "done"]
     lines = [("cases finished", f"{len(done)}/{len(rows)}")]
     if sliding:
-        lines.append(("all three criteria", _count(sliding, "pass_all")))
+        lines.append((f"all {len(CRITERIA)} criteria", _count(sliding, "pass_all")))
         lines += [
             (text, _count(sliding, "pass_" + key)) for key, text in CRITERIA.items()
         ]
@@ -105,6 +106,13 @@ def _figures(rows: list[dict]) -> list[tuple[str, str]]:
                 _median_and_extreme(_values(sliding, _u_fall), "x", 1.0, ".1f", "min"),
             ),
         ]
+    for label, key, unit, scale, spec in (
+        ("coverage at the end, median", "coverage_end", " %", 100.0, ".1f"),
+        ("F-score at 2 cm, median", "fscore_2cm", "", 1.0, ".2f"),
+    ):
+        pairs = _values(done, key)
+        if pairs:
+            lines.append((label, _median_and_extreme(pairs, unit, scale, spec, "min")))
     lines.append(
         (
             "Hausdorff at the end, median",
@@ -148,6 +156,8 @@ _PAIRED = (
     ("contact after the first touch", "contact_fraction", " %", 100.0, "+.1f", False),
     ("U at 1 m / U at the end", _u_fall, "x", 1.0, "+.2f", False),
     ("Hausdorff at the end", "hausdorff_end", " cm", 100.0, "+.2f", True),
+    ("coverage at the end", "coverage_end", " %", 100.0, "+.1f", False),
+    ("F-score at 2 cm", "fscore_2cm", "", 1.0, "+.3f", False),
 )
 
 
@@ -181,6 +191,9 @@ def _criterion_value(row: dict, key: str) -> str:
         return f"{100 * row['contact_fraction']:.1f} %"
     if key == "force":
         return f"{row['max_contact_force_n']:.2f} N"
+    if key == "coverage":
+        value = row.get("coverage_end")
+        return "-" if value is None else f"{100 * value:.1f} %"
     fall = _u_fall(row)
     return "-" if fall is None else f"{fall:.1f}x"
 

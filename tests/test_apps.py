@@ -352,7 +352,7 @@ def test_another_seed_changes_only_the_error_sampling(first_run, tmp_path):
     assert record["scenario"]["seed"] == 0
     other = _explore(tmp_path / "seed3", "--seed", "3")
     assert other["scenario"]["seed"] == 3
-    metric_keys = {"hausdorff_m", "p95_m", "mean_distance_m"}
+    metric_keys = {"hausdorff_m", "p95_m", "mean_distance_m", "coverage"}
     changed = 0
     assert len(other["samples"]) == len(record["samples"])
     for a, b in zip(record["samples"], other["samples"], strict=True):

@@ -274,7 +274,10 @@ def test_a_killed_run_resumes_from_its_logs(tmp_path):
     _wait_for_rows(process, out, 25)
     process.kill()
     process.communicate(timeout=60)
-    logged = len(_log_rows(out))
+    rows = np.array(
+        [[float(r[k]) for k in ("x_m", "y_m", "z_m", "target")] for r in _log_rows(out)]
+    )
+    logged = len(rows)
     samples = [json.loads(x) for x in (out / "samples.jsonl").read_text().splitlines()]
     result = subprocess.run(
         [
@@ -294,7 +297,18 @@ def test_a_killed_run_resumes_from_its_logs(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "(robot from its start)" in result.stdout
     record = json.loads((out / "run.json").read_text())
-    assert record["samples"][: len(samples)] == samples
+
+    def without_coverage(rows):  # filled in when a run ends, not in the log
+        return [{k: v for k, v in r.items() if k != "coverage"} for r in rows]
+
+    assert without_coverage(record["samples"][: len(samples)]) == without_coverage(
+        samples
+    )
+    assert all(s["coverage"] is not None for s in record["samples"])
+    # The resumed model starts with every logged point, in the logged order.
+    data = np.load(out / "data.npz")
+    np.testing.assert_allclose(data["points"][:logged], rows[:, :3], atol=1e-6)
+    np.testing.assert_array_equal(data["targets"][:logged], rows[:, 3])
     assert record["summary"]["n_points"] > min(logged, samples[-1]["n_points"])
     assert record["summary"]["travel_m"] >= samples[-1]["travel_m"] + 0.1
 

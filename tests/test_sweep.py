@@ -198,9 +198,24 @@ def test_smoke_sweep_runs_end_to_end(smoke_sweep):
         assert float(r["travel_m"]) == record["summary"]["travel_m"] >= 0.3
         assert int(r["n_points"]) == record["summary"]["n_points"] > 0
         assert (case / "surface.obj").stat().st_size > 0
-    greedy = [r for r in rows if r["strategy"] == "greedy"]
-    assert all(r["pass_force"] in ("True", "False") for r in greedy)
-    assert all(r["pass_all"] == "" for r in rows if r["strategy"] == "random")
+    for r in rows:  # every criterion, recomputed from the case's run.json
+        s = json.loads((out / "cases" / r["case_id"] / "run.json").read_text())
+        s = s["summary"]
+        assert float(r["coverage_end"]) == pytest.approx(s["coverage"])
+        assert 0.0 < s["coverage"] <= 1.0 and 0.0 < s["reachable_fraction"] <= 1.0
+        if r["strategy"] == "random":  # point probing has no criteria
+            assert r["pass_all"] == "" and r["pass_coverage"] == ""
+            continue
+        u1, u_end = float(r["U_1m"]) if r["U_1m"] else None, float(r["U_end"])
+        expected = {
+            "pass_contact": s["contact_fraction"] >= 0.9,
+            "pass_force": s["max_contact_force_n"] <= 1.5 * s["force_limit_n"],
+            "pass_u_drop": u1 is not None and u1 >= 5.0 * u_end,
+            "pass_coverage": s["coverage"] >= 0.9,
+        }
+        for key, value in expected.items():
+            assert r[key] == str(value), (r["case_id"], key)
+        assert r["pass_all"] == str(all(expected.values()))
     assert (out / "figure_sphere.png").stat().st_size > 10_000
     text = (out / "summary.md").read_text()
     assert "| sphere / greedy | 2 |" in text and "| sphere / random | 2 |" in text
@@ -490,7 +505,7 @@ def _compared_pair(tmp_path):
     }
     after_specs = {
         "a": dict(before_specs["a"], force=3.0, h=h[:2] + [(3.0, 0.05)], effort=0.1),
-        "b": dict(before_specs["b"], contact=0.92, effort=0.2),
+        "b": dict(before_specs["b"], contact=0.92, effort=0.2, coverage=0.8),
         "c": dict(
             before_specs["c"],
             u=[(0.4, 1.5), (1.5, 0.6), (3.2, 0.2)],
@@ -517,6 +532,7 @@ def _compared_pair(tmp_path):
                     force=s["force"],
                     travel=3.0,
                     faults=faults,
+                    coverage=s.get("coverage", 0.95),
                 )
             )
         (out / "sweep.json").write_text(json.dumps({"name": "hand", "cases": cases}))
@@ -538,7 +554,7 @@ def test_compare_sweeps_against_hand_computed_figures(tmp_path):
     }
     # Before: a passes all, b misses contact and U (4x), c the force (4.6 N).
     # After: b keeps contact, c is under 4.5 N but U falls only 3x.
-    assert rows["all three criteria"] == ["1/3", "1/3 |"]
+    assert rows["all 4 criteria"] == ["1/3", "1/3 |"]
     assert rows["contact >= 90 % after the first touch"] == ["2/3", "3/3 |"]
     assert rows["largest contact force <= 1.5x the limit"] == ["2/3", "3/3 |"]
     assert rows["U falls >= 5x from 1 m to the end"] == ["2/3", "1/3 |"]
@@ -556,9 +572,16 @@ def test_compare_sweeps_against_hand_computed_figures(tmp_path):
     assert rows["contact after the first touch"] == ["1", "0", "2", "+0.0 % |"]
     assert rows["Hausdorff at the end"] == ["0", "1", "2", "+0.00 cm |"]
     assert rows["U at 1 m / U at the end"] == ["0", "1", "2", "+0.00x |"]
+    # Coverage falls from 95 % to 80 % in b.
+    assert rows["coverage at the end, median"] == [
+        "95.0 % (lowest 95.0 %, `a`)",
+        "95.0 % (lowest 80.0 %, `b`) |",
+    ]
+    assert rows["coverage at the end"] == ["0", "1", "2", "+0.0 % |"]
     changed = [line for line in text.splitlines() if line.startswith("| `")]
     assert changed == [
         f"| `b` | {sweep_module.CRITERIA['contact']} | FAIL 85.0 % | pass 92.0 % |",
+        f"| `b` | {sweep_module.CRITERIA['coverage']} | pass 95.0 % | FAIL 80.0 % |",
         f"| `c` | {sweep_module.CRITERIA['force']} | FAIL 4.60 N | pass 4.40 N |",
         f"| `c` | {sweep_module.CRITERIA['u_drop']} | pass 6.0x | FAIL 3.0x |",
     ]
@@ -572,7 +595,7 @@ def test_cli_compares_two_sweeps_and_refuses_a_folder_without_one(tmp_path):
         text=True,
     )
     assert ok.returncode == 0, ok.stderr
-    assert "| all three criteria | 1/3 | 1/3 |" in ok.stdout
+    assert "| all 4 criteria | 1/3 | 1/3 |" in ok.stdout
     missing = tmp_path / "nothing"
     bad = subprocess.run(
         [*CLI, "sweep", "--compare", str(before), str(missing)],
