@@ -21,9 +21,10 @@ changed. :func:`report` aggregates the finished cases into
 The robustness criteria of a sliding case (point probing has no contact
 force and passes none): contact in >= 90 % of the 5 Hz samples after the
 first touch, largest 1 kHz contact force <= 1.5x the limit, U falling at
-least 5x from 1 m of travel to the end, and coverage (the share of the
-object's reachable surface learned, :mod:`drake_tactile.coverage`) at least
-:data:`MIN_COVERAGE` at the end. A run.json written before coverage existed
+least 5x from 1 m of travel to the end, coverage (the share of the
+object's reachable surface touched, :mod:`drake_tactile.coverage`) at least
+:data:`MIN_COVERAGE` at the end, and the learned surface's F-score at 2 cm
+at least :data:`MIN_FSCORE_2CM`. A run.json written before coverage existed
 is scored from its case's files when the report is built.
 """
 
@@ -78,12 +79,15 @@ CRITERIA = {
     "force": "largest contact force <= 1.5x the limit",
     "u_drop": "U falls >= 5x from 1 m to the end",
     "coverage": "coverage >= 90 % of the reachable surface",
+    "shape": "F-score at 2 cm >= 0.85",
 }
 MIN_CONTACT_FRACTION = 0.9
 MAX_FORCE_RATIO = 1.5
 MIN_U_DROP = 5.0
-# Coverage at the end of a run (docs/decisions.md, "Coverage").
+# Coverage and the learned surface's F-score at 2 cm at the end of a run
+# (docs/decisions.md, "Coverage").
 MIN_COVERAGE = 0.9
+MIN_FSCORE_2CM = 0.85
 # Normal finding (30): a case passes when every desired normal is declared
 # found, the true surface normal at each goal point lies within this angle
 # of n_d, and the travel to each goal is within this multiple of the
@@ -866,12 +870,10 @@ def case_row(case: dict, case_dir: Path, records: dict | None = None) -> dict:
         row["pass_coverage"] = bool(
             s.get("coverage") is not None and s["coverage"] >= MIN_COVERAGE
         )
-        row["pass_all"] = (
-            row["pass_contact"]
-            and row["pass_force"]
-            and row["pass_u_drop"]
-            and row["pass_coverage"]
+        row["pass_shape"] = bool(
+            s.get("fscore_2cm") is not None and s["fscore_2cm"] >= MIN_FSCORE_2CM
         )
+        row["pass_all"] = all(row["pass_" + key] for key in CRITERIA)
     if s.get("normal_goals"):
         row.update(_normal_goal_figures(s["normal_goals"]))
     return row

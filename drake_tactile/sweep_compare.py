@@ -5,7 +5,7 @@ project's rule: pass rate, median and worst case, from the same day).
 :func:`compare_sweeps` pairs the finished cases of two sweep folders by
 case id and writes, as Markdown,
 
-- per sweep: the pass count of each robustness criterion and of all four,
+- per sweep: the pass count of each robustness criterion and of all of them,
   the largest contact force (median and worst, with its case), the lowest
   contact fraction, U's fall from 1 m to the end, coverage, the F-score at
   2 cm and Hausdorff at the end, and,
@@ -194,6 +194,9 @@ def _criterion_value(row: dict, key: str) -> str:
     if key == "coverage":
         value = row.get("coverage_end")
         return "-" if value is None else f"{100 * value:.1f} %"
+    if key == "shape":
+        value = row.get("fscore_2cm")
+        return "-" if value is None else f"F {value:.2f}"
     fall = _u_fall(row)
     return "-" if fall is None else f"{fall:.1f}x"
 

@@ -147,7 +147,7 @@ def test_unknown_object_is_refused(tmp_path, capsys):
     "content, fragment",
     [
         (None, "not found"),
-        ("", "mesh"),
+        ("", "object.obj: the file is empty"),
         # One face missing: not watertight.
         ("\n".join(BOX_OBJ.splitlines()[:-1]) + "\n", "watertight"),
         # Every face reversed: inside-out.

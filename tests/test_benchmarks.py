@@ -1,8 +1,12 @@
-"""The benchmarks are not run in the suite (they take minutes and print
-ratios), but they must stay runnable: each imports against the package
-as it is now and has a ``main``."""
+"""The benchmarks run in the suite only with their smallest arguments (their
+real runs take minutes and print ratios): each must stay runnable and print
+its ratio line; the closed-loop benchmark's baseline is checked in
+detail."""
 
 import importlib.util
+import os
+import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -14,15 +18,43 @@ BENCHMARKS = sorted(
 )
 
 
-@pytest.mark.parametrize("path", BENCHMARKS, ids=lambda p: p.stem)
-def test_benchmark_imports_and_has_main(path, monkeypatch):
-    monkeypatch.syspath_prepend(str(path.parent))
-    monkeypatch.setattr(sys, "argv", [str(path)])  # some parse at import
-    spec = importlib.util.spec_from_file_location(f"benchmark_{path.stem}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    assert callable(getattr(module, "main", None))
-    sys.modules.pop(f"benchmark_{path.stem}", None)
+# Each benchmark with its smallest arguments, and the ratio line it must
+# print (measured on a 2-core machine: 1-14 s each).
+RUNS = {
+    "closed_loop": (["--sim-time", "1"], r"^loop/plant: box [\d.]+x  pr2 [\d.]+x"),
+    "gp_update": ([], r"^append speedup at N=5000: [\d.]+  narrow-band speedup"),
+    "mesh_query": (["--repeats", "1"], r"^speedup closest: [\d.]+  signed: [\d.]+"),
+    "soak": (
+        ["--sim-minutes", "0.05", "--every", "1"],
+        r"^soak: n \d+ -> \d+; update cost x[\d.]+ against n\^2 x[\d.]+",
+    ),
+    "strategy_scaling": (
+        ["--repeats", "1", "--sizes", "200"],
+        r"^greedy step at N=5000 float32: [\d.]+ ms warm",
+    ),
+}
+
+
+def test_every_benchmark_is_run_below():
+    assert sorted(RUNS) == [p.stem for p in BENCHMARKS]
+
+
+@pytest.mark.parametrize("name", sorted(RUNS))
+def test_benchmark_runs_and_prints_its_ratios(name):
+    """Each benchmark's ``main`` as a user runs it, with its smallest
+    arguments: it exits 0 and ends with the ratio line it is for."""
+    args, last_line = RUNS[name]
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / f"{name}.py"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    result = subprocess.run(
+        [sys.executable, str(path), *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert re.search(last_line, result.stdout, re.M), result.stdout[-2000:]
 
 
 def _load(name):

@@ -204,7 +204,7 @@ def test_smoke_sweep_runs_end_to_end(smoke_sweep):
         assert float(r["coverage_end"]) == pytest.approx(s["coverage"])
         assert 0.0 < s["coverage"] <= 1.0 and 0.0 < s["reachable_fraction"] <= 1.0
         if r["strategy"] == "random":  # point probing has no criteria
-            assert r["pass_all"] == "" and r["pass_coverage"] == ""
+            assert r["pass_all"] == r["pass_coverage"] == r["pass_shape"] == ""
             continue
         u1, u_end = float(r["U_1m"]) if r["U_1m"] else None, float(r["U_end"])
         expected = {
@@ -212,6 +212,7 @@ def test_smoke_sweep_runs_end_to_end(smoke_sweep):
             "pass_force": s["max_contact_force_n"] <= 1.5 * s["force_limit_n"],
             "pass_u_drop": u1 is not None and u1 >= 5.0 * u_end,
             "pass_coverage": s["coverage"] >= 0.9,
+            "pass_shape": s["fscore_2cm"] >= 0.85,
         }
         for key, value in expected.items():
             assert r[key] == str(value), (r["case_id"], key)
@@ -468,7 +469,7 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     # Medians: U at 1 m 0.8 [0.7, 0.9]; U at end 0.1 [0.1, 0.15]; force 4.4.
     assert "| 0.8 [0.7, 0.9] | 0.1 [0.1, 0.15] |" in text
     assert "| 4.4 [3.75, 4.5] |" in text
-    assert "| all 4 | 33 % (1/3) |" in text
+    assert "| all 5 | 33 % (1/3) |" in text
     assert "| coverage >= 90 % of the reachable surface | 67 % (2/3) |" in text
     # Travel to 10 cm: median of (3.0, 1.0, 1.5) = 1.5; to 5 cm: (3.0, inf,
     # 3.2) -> 3.2 with 2 of 3 reaching it; to 2 cm: only c -> not within budget.
@@ -482,7 +483,13 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     (out / "cases" / "a" / "run.json").write_text(json.dumps(record))
     row = case_row(cases[0], out / "cases" / "a")
     assert row["pass_u_drop"] and row["pass_contact"] and row["pass_force"]
+    assert row["pass_shape"]  # F-score 0.9 >= 0.85
     assert not row["pass_coverage"] and not row["pass_all"]
+    # ... and with its coverage back but an F-score of 0.8, not either.
+    record["summary"].update(coverage=0.95, fscore_2cm=0.8)
+    (out / "cases" / "a" / "run.json").write_text(json.dumps(record))
+    row = case_row(cases[0], out / "cases" / "a")
+    assert row["pass_coverage"] and not row["pass_shape"] and not row["pass_all"]
 
 
 def _compared_pair(tmp_path):
@@ -554,7 +561,7 @@ def test_compare_sweeps_against_hand_computed_figures(tmp_path):
     }
     # Before: a passes all, b misses contact and U (4x), c the force (4.6 N).
     # After: b keeps contact, c is under 4.5 N but U falls only 3x.
-    assert rows["all 4 criteria"] == ["1/3", "1/3 |"]
+    assert rows["all 5 criteria"] == ["1/3", "1/3 |"]
     assert rows["contact >= 90 % after the first touch"] == ["2/3", "3/3 |"]
     assert rows["largest contact force <= 1.5x the limit"] == ["2/3", "3/3 |"]
     assert rows["U falls >= 5x from 1 m to the end"] == ["2/3", "1/3 |"]
@@ -595,7 +602,7 @@ def test_cli_compares_two_sweeps_and_refuses_a_folder_without_one(tmp_path):
         text=True,
     )
     assert ok.returncode == 0, ok.stderr
-    assert "| all 4 criteria | 1/3 | 1/3 |" in ok.stdout
+    assert "| all 5 criteria | 1/3 | 1/3 |" in ok.stdout
     missing = tmp_path / "nothing"
     bad = subprocess.run(
         [*CLI, "sweep", "--compare", str(before), str(missing)],
