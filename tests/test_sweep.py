@@ -21,6 +21,7 @@ from drake_tactile.scenario import ScenarioError, load_scenario
 from drake_tactile.sweep import (
     case_row,
     expand_cases,
+    load_sweep_index,
     load_sweep_spec,
     report,
     run_sweep,
@@ -155,6 +156,30 @@ def test_case_product_is_the_axes_product_and_deterministic(tmp_path):
     assert len(set(placements.values())) == len(placements)  # all differ
 
 
+def test_paper_fig3_expands_to_the_cases_of_the_readmes_claim():
+    """The README's Fig. 3 claim compares sliding and probing at 8 m on five
+    objects, five seeds each, every strategy on the same placements, the box
+    of the paper (50 x 50 x 25 cm, unscaled) among them."""
+    spec, base = load_sweep_spec("paper_fig3")
+    cases = expand_cases(spec, base)
+    assert len(cases) == 5 * 4 * 5
+    labels = ["box", "sphere", "cylinder", "ellipsoid", "bent_tube"]
+    assert sorted({c.object_label for c in cases}) == sorted(labels)
+    kinds = {"greedy", "global", "random_probing", "active_probing"}
+    for label in labels:
+        for seed in range(5):
+            same = [c for c in cases if c.object_label == label and c.seed == seed]
+            scenarios = [load_scenario(c.scenario_yaml) for c in same]
+            assert {s.strategy.kind for s in scenarios} == kinds
+            assert len({(c.offset, c.yaw, c.scale) for c in same}) == 1
+            for s in scenarios:
+                assert s.stop.max_travel == 8.0 and s.robot.kind == "cylinder"
+                assert s.seed == seed
+    box = load_scenario(next(c for c in cases if c.object_label == "box").scenario_yaml)
+    assert box.object.shape == "box" and box.object.size == [0.5, 0.5, 0.25]
+    assert all(c.scale == 1.0 and max(map(abs, c.offset)) <= 0.02 for c in cases)
+
+
 def test_fixed_set_and_cli_set_reach_every_case(tmp_path):
     spec, base = load_sweep_spec(SMOKE)
     cases = expand_cases(spec, base, ["controller.force_limit=2.5"])
@@ -220,6 +245,66 @@ def test_smoke_sweep_runs_end_to_end(smoke_sweep):
     assert (out / "figure_sphere.png").stat().st_size > 10_000
     text = (out / "summary.md").read_text()
     assert "| sphere / greedy | 2 |" in text and "| sphere / random | 2 |" in text
+
+
+@pytest.mark.slow
+def test_report_scores_a_sweep_recorded_before_coverage(smoke_sweep, tmp_path):
+    """``sweep --report DIR`` on cases whose run.json has no coverage (a
+    sweep run by an older version) scores them from their folders: the same
+    figures the runs wrote, curve included."""
+    out0, _ = smoke_sweep
+    out = tmp_path / "sweep"
+    shutil.copytree(out0, out)
+    keys = ("coverage", "fscore_2cm", "chamfer_m", "reachable_fraction")
+    wrote = {}
+    for path in out.glob("cases/*/run.json"):
+        record = json.loads(path.read_text())
+        wrote[path.parent.name] = record
+        old = {
+            "scenario": record["scenario"],
+            "samples": [
+                {k: v for k, v in x.items() if k != "coverage"}
+                for x in record["samples"]
+            ],
+            "summary": {
+                k: v
+                for k, v in record["summary"].items()
+                if k not in keys
+                and not k.startswith(("fscore", "precision", "recall"))
+                and k != "coverage_touch_radius_m"
+            },
+        }
+        path.write_text(json.dumps(old))
+    (out / "summary.md").unlink()
+    result = subprocess.run(
+        [*CLI, "sweep", "--report", str(out)], capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+    assert "4 done, 0 failed of 4 cases; all criteria met in" in result.stdout
+    assert (out / "summary.md").exists()
+    for r in _rows(out / "summary.csv"):
+        s = wrote[r["case_id"]]["summary"]
+        # surface.obj keeps 6 decimals: the rescored figures agree closely.
+        assert float(r["coverage_end"]) == pytest.approx(s["coverage"], abs=1e-9)
+        assert float(r["fscore_2cm"]) == pytest.approx(s["fscore_2cm"], abs=0.01)
+        assert float(r["chamfer_m"]) == pytest.approx(s["chamfer_m"], rel=0.01)
+    # The coverage after every sample, rescored from the folder.
+    records = {}
+    for case in load_sweep_index(out)["cases"]:
+        case_row(case, out / "cases" / case["case_id"], records)
+    for case_id, record in records.items():
+        expected = [x["coverage"] for x in wrote[case_id]["samples"]]
+        assert [x["coverage"] for x in record["samples"]] == expected
+    # A spec beside --report is refused in one line.
+    both = subprocess.run(
+        [*CLI, "sweep", str(SMOKE), "--report", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert both.returncode == 2
+    assert both.stderr.strip().splitlines() == [
+        "drake-tactile: error: give either a sweep spec or --report DIR, not both"
+    ]
 
 
 @pytest.mark.slow
