@@ -459,7 +459,7 @@ def run(
         pending_error = pending_error or e
     coverage = None
     try:
-        coverage = _score_coverage(
+        coverage = score_coverage(
             scenario,
             obj,
             final_mesh,
@@ -603,7 +603,7 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
             z_min=scenario.strategy.z_limit,
             seed=scenario.seed,
         )
-    coverage = _score_coverage(
+    coverage = score_coverage(
         scenario, obj, mesh, gp.points, gp.values, [x["n_points"] for x in samples]
     )
     for sample, value in zip(samples, coverage.curve, strict=True):
@@ -652,7 +652,7 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     return record
 
 
-def _score_coverage(scenario, obj, mesh, points, values, counts) -> RunCoverage:
+def score_coverage(scenario, obj, mesh, points, values, counts) -> RunCoverage:
     """Coverage and the shape scores of a run (coverage.score_run) with the
     scenario's reach and the robot's probe, from the GP's data ``points`` /
     ``values`` in the order they came, and the coverage after each of
@@ -688,7 +688,7 @@ def coverage_of_run(out_dir: str | Path, record: dict) -> RunCoverage:
 
     counts = [int(x["n_points"]) for x in record["samples"]]
     obj = scenario_object(scenario)
-    return _score_coverage(
+    return score_coverage(
         scenario, obj, (V, F), data["points"], data["targets"], counts
     )
 

@@ -6,6 +6,8 @@
   variance, red high, blue low, as during the run) beside the true object
   (moved aside along +x by its extent plus a margin, grey), and the
   tactile points on the learned one (on-surface dark, free-space light);
+- the reachable part of the true object the run did not learn, as orange
+  points on it (:mod:`drake_tactile.coverage`);
 - the variance legend (``/legend``: the colour bar from blue, 0, to red,
   the prior variance 1/l, its text, and a black mark at the learned
   surface's largest variance), as during the run;
@@ -23,6 +25,7 @@ import functools
 import http.server
 import json
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -56,20 +59,24 @@ def _serve(directory: Path, host: str):
     return server
 
 
-def show(run_dir: str | Path, *, host: str = "localhost"):
-    """Draws the run in ``run_dir`` into a new Meshcat and serves its
-    recording; returns ``(meshcat, recording_url or None, server or None)``.
-    Raises FileNotFoundError / ValueError for a folder that holds no run."""
-    from pydrake.geometry import Meshcat, MeshcatParams, Rgba
-    from pydrake.perception import BaseField, Fields, PointCloud
+@dataclass(frozen=True)
+class ShownRun:
+    """What :func:`show` draws, computed from a run folder alone."""
 
-    from drake_tactile.systems.visualizer import (
-        LEGEND,
-        draw_variance_legend,
-        legend_frame,
-        mark_pose,
-        variance_colors,
-    )
+    scenario: Scenario
+    mesh: object  # the learned surface (SurfaceMesh) the run's data give
+    points: np.ndarray  # the GP's observations
+    targets: np.ndarray
+    true_vertices: np.ndarray  # the true object, moved aside by ``aside``
+    true_faces: np.ndarray
+    aside: np.ndarray
+    unlearned: np.ndarray  # reachable true points not learned, moved aside
+
+
+def shown_run(run_dir: str | Path) -> ShownRun:
+    """The layers of a finished run (:class:`ShownRun`). Raises
+    FileNotFoundError / ValueError for a folder that holds no run."""
+    from drake_tactile.run import score_coverage
 
     run_dir = Path(run_dir)
     scenario = _scenario(run_dir)
@@ -85,11 +92,40 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
     V, F = obj.triangle_mesh()
     lower, upper = obj.bounds
     aside = np.array([1.3 * float(upper[0] - lower[0]) + 0.05, 0.0, 0.0])
+    coverage = score_coverage(scenario, obj, mesh, points, targets, [])
+    return ShownRun(
+        scenario, mesh, points, targets, V + aside, F, aside, coverage.unlearned + aside
+    )
+
+
+def show(run_dir: str | Path, *, host: str = "localhost"):
+    """Draws the run in ``run_dir`` into a new Meshcat and serves its
+    recording; returns ``(meshcat, recording_url or None, server or None)``.
+    Raises FileNotFoundError / ValueError for a folder that holds no run."""
+    from pydrake.geometry import Meshcat, MeshcatParams, Rgba
+    from pydrake.perception import BaseField, Fields, PointCloud
+
+    from drake_tactile.systems.visualizer import (
+        LEGEND,
+        draw_variance_legend,
+        legend_frame,
+        mark_pose,
+        show_unlearned,
+        variance_colors,
+    )
+
+    run_dir = Path(run_dir)
+    shown = shown_run(run_dir)
+    scenario, mesh, aside = shown.scenario, shown.mesh, shown.aside
+    points, targets = shown.points, shown.targets
+    V, F = shown.true_vertices, shown.true_faces
+    lower, upper = scenario_object(scenario).bounds
 
     meshcat = Meshcat(MeshcatParams(host=host))
     meshcat.SetTriangleMesh(
-        f"{PREFIX}/true_object", (V + aside).T, F.T, Rgba(0.72, 0.72, 0.76, 1.0)
+        f"{PREFIX}/true_object", V.T, F.T, Rgba(0.72, 0.72, 0.76, 1.0)
     )
+    show_unlearned(meshcat, shown.unlearned, path=f"{PREFIX}/unlearned")
     if not mesh.is_empty:
         meshcat.SetTriangleColorMesh(
             f"{PREFIX}/learned_surface",

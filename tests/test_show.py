@@ -2,15 +2,19 @@
 re-simulating."""
 
 import http.client
+import json
+import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from pydrake.geometry import Meshcat
 
+from drake_tactile.geometry import load_mesh
 from drake_tactile.run import run
 from drake_tactile.scenario import load_scenario
-from drake_tactile.show import PREFIX, show
+from drake_tactile.show import PREFIX, show, shown_run
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +30,13 @@ def finished_run(tmp_path_factory):
 def test_show_draws_the_run_and_serves_its_recording(finished_run):
     meshcat, url, server = show(finished_run)
     try:
-        for name in ("true_object", "learned_surface", "surface_points", "free_points"):
+        for name in (
+            "true_object",
+            "learned_surface",
+            "surface_points",
+            "free_points",
+            "unlearned",
+        ):
             assert meshcat.HasPath(f"{PREFIX}/{name}"), name
         for name in ("bar", "label", "max"):
             assert meshcat.HasPath(f"/legend/{name}"), name
@@ -66,3 +76,50 @@ def test_show_refuses_a_folder_without_a_run(tmp_path):
         stdin=subprocess.DEVNULL,
     )
     assert result.returncode == 2 and "no run in" in result.stderr
+
+
+@pytest.mark.slow
+def test_show_draws_the_surface_and_the_points_the_run_wrote(finished_run):
+    """The surface shown is the one the run's data give (its surface.obj),
+    the points are the GP's, and the orange layer is the reachable surface
+    the run's coverage says it did not learn."""
+    shown = shown_run(finished_run)
+    summary = json.loads((finished_run / "run.json").read_text())["summary"]
+    V, F = load_mesh(finished_run / "surface.obj")
+    assert len(shown.mesh.faces) == len(F) > 0
+    np.testing.assert_allclose(
+        np.sort(shown.mesh.vertices, axis=0), np.sort(V, axis=0), atol=1e-6
+    )
+    assert len(shown.points) == summary["n_points"]
+    assert int(np.sum(shown.targets == 0.0)) == summary["n_surface_points"]
+    assert 0.0 < summary["coverage"] < 1.0
+    assert len(shown.unlearned) > 0
+    # The orange points lie on the true object, moved aside with it.
+    obj_points = shown.unlearned - shown.aside
+    sphere_radius = load_scenario(finished_run / "scenario.yaml").object.radius
+    centre = np.asarray(load_scenario(finished_run / "scenario.yaml").object.position)
+    np.testing.assert_allclose(
+        np.linalg.norm(obj_points - centre, axis=1), sphere_radius, atol=1e-6
+    )
+
+
+@pytest.mark.slow
+def test_show_without_a_recording_or_a_scenario_file(finished_run, tmp_path):
+    partial = tmp_path / "run"
+    shutil.copytree(finished_run, partial)
+    (partial / "meshcat.html").unlink()
+    (partial / "scenario.yaml").unlink()  # the scenario in run.json serves
+    meshcat, url, server = show(partial)
+    assert url is None and server is None
+    assert meshcat.HasPath(f"{PREFIX}/learned_surface")
+    (partial / "data.npz").unlink()
+    result = subprocess.run(
+        [sys.executable, "-m", "drake_tactile.cli", "show", str(partial)],
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+    )
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"drake-tactile: error: no data.npz in {partial}: the run wrote no results"
+    ]

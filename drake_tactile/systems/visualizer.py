@@ -198,13 +198,15 @@ UNLEARNED_PATH = f"{PREFIX}/unlearned"
 """Meshcat path of the reachable true surface not learned (coverage.py)."""
 
 
-def show_unlearned(meshcat, points, *, max_points: int = 20000) -> None:
+def show_unlearned(
+    meshcat, points, *, path: str = UNLEARNED_PATH, max_points: int = 20000
+) -> None:
     """Draws the reachable true surface points a run has not learned
     (:class:`drake_tactile.coverage.RunCoverage`'s ``unlearned``) as an orange
-    point cloud at :data:`UNLEARNED_PATH` (every k-th point beyond
-    ``max_points``); nothing when there are none."""
+    point cloud at ``path`` (every k-th point beyond ``max_points``); nothing
+    when there are none."""
     P = np.asarray(points, dtype=float).reshape(-1, 3)
-    meshcat.Delete(UNLEARNED_PATH)
+    meshcat.Delete(path)
     if not len(P):
         return
     P = P[:: max(1, -(-len(P) // max_points))]
@@ -212,7 +214,7 @@ def show_unlearned(meshcat, points, *, max_points: int = 20000) -> None:
     cloud.mutable_xyzs()[:] = P.T
     orange = np.array([[255], [140], [0]], dtype=np.uint8)
     cloud.mutable_rgbs()[:] = np.repeat(orange, len(P), axis=1)
-    meshcat.SetObject(UNLEARNED_PATH, cloud, point_size=0.006)
+    meshcat.SetObject(path, cloud, point_size=0.006)
 
 
 def mark_pose(
