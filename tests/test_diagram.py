@@ -348,3 +348,67 @@ def test_meshcat_shows_the_exploration(tmp_path):
     commands = static_html_paths(meshcat.StaticHtml())
     for path in paths:
         assert path.encode() in commands, path
+
+
+def _wiring(diagram) -> dict[tuple[str, str], tuple[str, str]]:
+    """(system, input port) -> (system, output port), by name."""
+    return {
+        (dst.get_name(), dst.get_input_port(i).get_name()): (
+            src.get_name(),
+            src.get_output_port(o).get_name(),
+        )
+        for (dst, i), (src, o) in diagram.connection_map().items()
+    }
+
+
+@pytest.mark.parametrize(
+    "faults, reader",
+    [
+        # Noise and spurious contacts: the faulty reading itself.
+        (
+            ["faults.force_noise_std=0.3", "faults.spurious_fraction=0.05"],
+            "sensor_faults",
+        ),
+        # Dropouts: the faulty reading through the hold of the last good one.
+        (
+            ["faults.point_noise_std=0.002", "faults.dropout_fraction=0.1"],
+            "reading_hold",
+        ),
+    ],
+)
+def test_sensor_faults_sit_between_the_sensor_and_every_reader(
+    faults, reader, tmp_path
+):
+    """With sensor faults on, the GP, the strategy and both controllers read
+    the faulty reading (never the sensor itself), which reads the sensor;
+    the monitor, which scores the run, still reads the true sensor."""
+    from drake_tactile.scenario import override_scenario
+
+    scenario = override_scenario(load_scenario("box_greedy"), faults)
+    wiring = _wiring(build_exploration_diagram(scenario, scene_dir=tmp_path))
+    for port in ("contact_point", "contact_force", "tip_position"):
+        assert wiring[("sensor_faults", port)] == ("tactile_sensor", port)
+    readers = {
+        ("gp_estimator", "contact_point"),
+        ("strategy", "contact_point"),
+        ("task_space_controller", "contact_point"),
+        ("task_space_controller", "contact_force"),
+        ("joint_controller", "contact_force"),
+        ("contact_confirmation", "contact_force"),
+    }
+    for dst in readers:
+        assert wiring[dst] == (reader, dst[1]), dst
+    if reader == "reading_hold":
+        for port in ("contact_point", "contact_force", "reading_valid"):
+            assert wiring[("reading_hold", port)] == ("sensor_faults", port)
+        assert wiring[("joint_controller", "reading_valid")] == (
+            "sensor_faults",
+            "reading_valid",
+        )
+    assert wiring[("monitor", "contact_force")] == ("tactile_sensor", "contact_force")
+    # Without faults, the same readers read the sensor.
+    plain = _wiring(
+        build_exploration_diagram(load_scenario("box_greedy"), scene_dir=tmp_path)
+    )
+    for dst in readers:
+        assert plain[dst] == ("tactile_sensor", dst[1]), dst
