@@ -123,3 +123,42 @@ def test_show_without_a_recording_or_a_scenario_file(finished_run, tmp_path):
     assert result.stderr.strip().splitlines() == [
         f"drake-tactile: error: no data.npz in {partial}: the run wrote no results"
     ]
+
+
+@pytest.mark.slow
+def test_meshcat_host_on_explore_and_show(finished_run, tmp_path):
+    """--meshcat-host puts Meshcat (and show's recording server) on the
+    address asked for, not on the default localhost."""
+    cli = [sys.executable, "-m", "drake_tactile.cli"]
+    shown = subprocess.run(
+        [*cli, "show", str(finished_run), "--meshcat-host", "127.0.0.1"],
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        timeout=120,
+    )
+    assert shown.returncode == 0, shown.stderr
+    assert "Meshcat: http://127.0.0.1:" in shown.stdout
+    assert "Recording: http://127.0.0.1:" in shown.stdout
+    explored = subprocess.run(
+        [
+            *cli,
+            "explore",
+            "--scenario",
+            "sphere_greedy",
+            "--sim-time",
+            "0.5",
+            "--quiet",
+            "--meshcat-host",
+            "127.0.0.1",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        timeout=300,
+    )
+    assert explored.returncode == 0, explored.stderr
+    assert "Meshcat: http://127.0.0.1:" in explored.stdout
+    assert (tmp_path / "run" / "meshcat.html").exists()
