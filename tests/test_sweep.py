@@ -928,6 +928,51 @@ strategies: [greedy]
     assert {r["status"] for r in rows.values()} == {"incomplete"}
 
 
+def _default_sigint():
+    # A suite started in the background inherits SIGINT ignored; a sweep
+    # started from a terminal has the default.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_parallel_sweep_and_keeps_what_it_learned(tmp_path):
+    """Ctrl-C in a terminal signals the sweep and its workers at once: the
+    running cases write what they learned ("interrupted", no case.json),
+    and the CLI exits 130 with one line."""
+    spec = _spec(
+        tmp_path,
+        """
+name: long
+scenario: sphere_greedy
+set: ["stop.max_travel=50"]
+objects:
+  - {shape: sphere, radius: 0.12}
+seeds: [0, 1]
+strategies: [greedy]
+""",
+    )
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [*CLI, "sweep", str(spec), "--out", str(out), "--workers", "2"],
+        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_default_sigint,
+    )
+    try:
+        _stop_a_long_sweep(process, out, signal.SIGINT, 130, "interrupted")
+    finally:
+        try:
+            os.killpg(process.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    report(out, progress=False)
+    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
+    assert {r["status"] for r in rows.values()} == {"incomplete"}
+
+
 def _group_alive(pgid: int) -> bool:
     """Whether a process of group ``pgid`` still runs (zombies do not count:
     an orphan's exit status waits for an init that may not reap it)."""
@@ -941,7 +986,9 @@ def _group_alive(pgid: int) -> bool:
     return False
 
 
-def _stop_a_long_sweep(process, out):
+def _stop_a_long_sweep(
+    process, out, sig=signal.SIGTERM, code=143, reason="terminated (SIGTERM)"
+):
     logs = [
         out / "cases" / f"sphere_greedy_s{seed}" / "tactile_log.csv" for seed in (0, 1)
     ]
@@ -951,17 +998,20 @@ def _stop_a_long_sweep(process, out):
         assert process.poll() is None, process.communicate()
         assert time.monotonic() < deadline, "the cases did not start"
         time.sleep(0.2)
-    process.send_signal(signal.SIGTERM)
+    if sig == signal.SIGINT:  # Ctrl-C: the terminal signals the whole group
+        os.killpg(process.pid, sig)
+    else:
+        process.send_signal(sig)
     stopped = time.monotonic()
     _, err = process.communicate(timeout=120)
     assert time.monotonic() - stopped < 60  # not an hour
-    assert process.returncode == 143, err
+    assert process.returncode == code, err
     assert "Traceback" not in err
-    assert "terminated" in err
+    assert ("terminated" if sig == signal.SIGTERM else "interrupted") in err
     for log in logs:
         case = log.parent
         record = json.loads((case / "run.json").read_text())
-        assert record["summary"]["stop_reason"] == "terminated (SIGTERM)"
+        assert record["summary"]["stop_reason"] == reason
         # What it learned: at least every point of its log (the log, the
         # SIGKILL safety net, may miss the point of the tick it was stopped
         # in), and at least the 4 waited for.
