@@ -10,7 +10,12 @@ from pydrake.systems.primitives import ConstantVectorSource
 from drake_tactile import faults
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.run import run
-from drake_tactile.scenario import FaultConfig, load_scenario, override_scenario
+from drake_tactile.scenario import (
+    FaultConfig,
+    load_scenario,
+    override_scenario,
+    scenario_object,
+)
 from drake_tactile.systems.sensor_faults import SensorFaults, nudge_object
 
 
@@ -213,6 +218,21 @@ def test_a_nudge_into_the_tip_keeps_the_force_bounded(tmp_path):
     assert s["max_contact_force_n"] <= 1.5 * s["force_limit_n"]
     touching = [x["in_contact"] for x in record["samples"] if x["time_s"] > 6.0]
     assert len(touching) >= 4 and all(touching)
+    # The contacts after the nudge lie on the moved box, 2 cm above the
+    # box where it was (whose top they would be 2 cm outside of).
+    log = np.loadtxt(tmp_path / "tactile_log.csv", delimiter=",", skiprows=1)
+    after = log[(log[:, 3] == 0.0) & (log[:, 4] > 6.5), :3]
+    before = log[(log[:, 3] == 0.0) & (log[:, 4] < 6.0), :3]
+    assert len(after) >= 2 and len(before) >= 2
+    box = scenario_object(scenario)
+    moved = override_scenario(
+        scenario, [f"object.position={[0.0, 0.0, 0.02]}"]
+    )  # the box's position is the origin
+    np.testing.assert_allclose(box.signed_distance(before), 0.0, atol=1e-3)
+    np.testing.assert_allclose(
+        scenario_object(moved).signed_distance(after), 0.0, atol=1e-3
+    )
+    np.testing.assert_allclose(box.signed_distance(after), 0.02, atol=1e-3)
 
 
 # A 0.8 m box run with noise on the force and the point, spurious contacts
@@ -227,25 +247,67 @@ EVERY_FAULT_BUT_DROPOUTS = [
 ]
 
 
+def _contact_distances(out, scenario):
+    """The true signed distances of a run's contact points (target 0)."""
+    data = np.load(out / "data.npz")
+    contacts = data["points"][data["targets"] == 0.0]
+    return contacts, scenario_object(scenario).signed_distance(contacts)
+
+
 @pytest.mark.slow
 def test_a_faulty_run_still_explores(tmp_path):
     """Force and point noise, spurious contacts and a push in one box run:
-    the true force stays bounded, contact comes back after the push, the GP
-    stays well conditioned and U falls (dropouts on top: the next test)."""
+    the noise reaches the GP (its contact points leave the true surface by
+    about the 2 mm of the point noise, where a fault-free run's lie on
+    it), the true force stays bounded, contact comes back after the push,
+    the GP stays well conditioned and U falls (dropouts on top: the next
+    test)."""
     scenario = override_scenario(
         load_scenario("box_greedy"),
         EVERY_FAULT_BUT_DROPOUTS,
     )
-    record = run(scenario, tmp_path, progress=False)
+    record = run(scenario, tmp_path / "faulty", progress=False)
+    clean_scenario = override_scenario(
+        load_scenario("box_greedy"), EVERY_FAULT_BUT_DROPOUTS[:1]
+    )
+    run(clean_scenario, tmp_path / "clean", progress=False)
+    noisy, d_noisy = _contact_distances(tmp_path / "faulty", scenario)
+    clean, d_clean = _contact_distances(tmp_path / "clean", clean_scenario)
+    # Measured: the spread 1.9 mm against 0.0 mm; 30 and 33 contacts.
+    assert np.std(d_clean) < 1e-4 and np.max(np.abs(d_clean)) < 1e-3
+    assert 0.001 < np.std(d_noisy) < 0.003
+    assert len(noisy) >= 20 and len(clean) >= 20
+    n = min(len(noisy), len(clean))
+    assert not np.allclose(noisy[:n], clean[:n], atol=1e-4)
     s = record["summary"]
     assert s["max_contact_force_n"] <= 1.5 * s["force_limit_n"]
     assert s["faults"]["push_lost_contact"]
     assert s["faults"]["push_regain_contact_s"] is not None
     assert s["faults"]["push_regain_contact_s"] < 2.0
-    assert s["faults"]["gp_condition_number"] < 1e6
+    # Measured 2074; a GP fed the noise without its sigma_n would not be.
+    assert s["faults"]["gp_condition_number"] < 1e4
     assert 0.0 < s["faults"]["max_effort_ratio"] <= 1.0
     u = [x["uncertainty"] for x in record["samples"] if x["uncertainty"] is not None]
-    assert np.all(np.isfinite(u)) and u[-1] < u[0]
+    # Measured: 3.03 -> 1.76 over the 0.8 m (3.07 -> 0.81 without faults).
+    assert np.all(np.isfinite(u)) and u[-1] < 0.7 * u[0]
+
+
+@pytest.mark.slow
+def test_spurious_contacts_reach_the_gp_away_from_the_object(tmp_path):
+    """Before the first touch (about 3 s on the box) the tip is in free
+    space: with spurious contacts in half the windows the GP gets contact
+    points off the object (on the tip's sphere), a fault-free run none."""
+    sets = ["stop.max_sim_time=2.6"]
+    faulty = override_scenario(
+        load_scenario("box_greedy"), [*sets, "faults.spurious_fraction=0.5"]
+    )
+    clean = override_scenario(load_scenario("box_greedy"), sets)
+    run(faulty, tmp_path / "faulty", progress=False)
+    run(clean, tmp_path / "clean", progress=False)
+    _, d_faulty = _contact_distances(tmp_path / "faulty", faulty)
+    _, d_clean = _contact_distances(tmp_path / "clean", clean)
+    assert len(d_clean) == 0
+    assert len(d_faulty) >= 2 and np.all(d_faulty > 0.01)
 
 
 @pytest.mark.slow
