@@ -114,6 +114,22 @@ def test_greedy_direction_is_a_tangent_step_of_length_alpha(
 
 
 @SETTINGS
+@given(normal=vector, gradient=vector, alpha=st.floats(1e-6, 1.0))
+def test_greedy_direction_climbs_the_projected_gradient(normal, gradient, alpha):
+    """Without a previous direction, (28) is the steepest tangent ascent:
+    d . grad a = alpha |P_n grad a|, the largest any tangent step of length
+    alpha achieves (27)."""
+    n, g = np.array(normal), np.array(gradient)
+    assume(np.linalg.norm(n) > 1e-3)
+    u = n / np.linalg.norm(n)
+    projected = g - (g @ u) * u
+    assume(np.linalg.norm(projected) > 1e-6 * max(1.0, np.linalg.norm(g)))
+    d = greedy_direction(n, g, alpha)
+    assert d @ g == pytest.approx(alpha * np.linalg.norm(projected), rel=1e-7)
+    assert d @ g > 0.0
+
+
+@SETTINGS
 @given(normal=vector)
 def test_tangent_basis_is_orthonormal_or_refused(normal):
     n = np.array(normal)
@@ -141,4 +157,16 @@ def test_receding_horizon_is_a_prefix_no_longer_than_asked(path, length):
     assert np.all(np.isfinite(cut))
     np.testing.assert_array_equal(cut[0], P[0])
     total = float(np.sum(np.linalg.norm(np.diff(cut, axis=0), axis=1)))
-    assert total <= length + 1e-9 * max(1.0, length)
+    whole = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+    # Exactly the length asked for (or the whole path when it is shorter) ...
+    assert total == pytest.approx(min(length, whole), rel=1e-9, abs=1e-9)
+    # ... along the path itself: its vertices but the last are the path's,
+    # and the last lies on the path's segment that follows them.
+    k = len(cut) - 1
+    np.testing.assert_array_equal(cut[:k], P[:k])
+    if k < len(P):
+        a, b = P[k - 1] if k else P[0], P[k]
+        ab = b - a
+        t = 0.0 if ab @ ab == 0 else float((cut[k] - a) @ ab / (ab @ ab))
+        assert -1e-9 <= t <= 1 + 1e-9
+        np.testing.assert_allclose(cut[k], a + t * ab, atol=1e-9 * max(1.0, whole))
