@@ -132,25 +132,51 @@ def _read(simulator, system, t):
     }
 
 
-def test_sensor_faults_in_a_simulator():
-    # Dropouts on a steady 3 N contact: the flag follows the dropout windows.
-    config = FaultConfig(dropout_fraction=0.3, dropout_duration=0.02)
-    simulator, system = _faults_in_simulator(config, [0.0, 0.0, 3.0])
-    flags = []
-    for k in range(1, 200):
-        t = k * 0.005
-        out = _read(simulator, system, t)
-        dropped = faults.window_active(5, faults.DROPOUT, t, 0.02, 0.3)
-        assert out["in_contact"][0] == (0.0 if dropped else 1.0)
+def _trace(simulator, system, steps, dt=1e-3):
+    """The system's outputs at every plant step (1 ms) up to ``steps``."""
+    rows = []
+    for k in range(1, steps + 1):
+        out = _read(simulator, system, k * dt)
         valid = system.GetOutputPort("reading_valid").Eval(
             system.GetMyContextFromRoot(simulator.get_context())
         )
-        assert valid[0] == (0.0 if dropped else 1.0)
-        assert dropped == faults.dropout_active(5, t, 0.3, 0.02)
-        flags.append(out["in_contact"][0])
-        if not dropped:
+        rows.append((k * dt, out, valid[0]))
+    return rows
+
+
+def test_sensor_faults_in_a_simulator():
+    # Dropouts on a steady 3 N contact, 30 % of 20 ms windows: a reading is
+    # missing for whole windows (all 20 steps of one, none of the next),
+    # about 30 % of them, and a missing one is no contact and zero force;
+    # the others are the true reading, untouched.
+    config = FaultConfig(dropout_fraction=0.3, dropout_duration=0.02)
+    simulator, system = _faults_in_simulator(config, [0.0, 0.0, 3.0])
+    rows = _trace(simulator, system, 4000)
+    by_window = {}
+    for t, out, valid in rows:
+        by_window.setdefault(int(np.floor(t / 0.02 + 1e-9)), set()).add(valid)
+        if valid == 0.0:
+            assert out["in_contact"][0] == 0.0
+            np.testing.assert_array_equal(out["contact_force"], np.zeros(3))
+        else:
+            assert out["in_contact"][0] == 1.0
             np.testing.assert_array_equal(out["contact_force"], [0.0, 0.0, 3.0])
-    assert 0.1 < 1 - np.mean(flags) < 0.5
+    assert all(len(v) == 1 for v in by_window.values())
+    missing = np.mean([v == {0.0} for v in by_window.values()])
+    assert 0.2 < missing < 0.4  # 200 windows: 0.3 +- 0.03
+    # Noise, 0.5 N on the force and 4 mm on the point per axis: zero mean,
+    # the stated spread, independent axes, over 4000 plant steps.
+    config = FaultConfig(force_noise_std=0.5, point_noise_std=0.004)
+    simulator, system = _faults_in_simulator(config, [0.0, 0.0, 3.0], [0, 0, 0.48])
+    rows = _trace(simulator, system, 4000)
+    df = np.array([r[1]["contact_force"] for r in rows]) - [0.0, 0.0, 3.0]
+    dp = np.array([r[1]["contact_point"] for r in rows]) - [0.0, 0.0, 0.48]
+    for d, sigma in ((df, 0.5), (dp, 0.004)):
+        assert np.all(np.abs(d.mean(axis=0)) < 4 * sigma / np.sqrt(len(d)))
+        np.testing.assert_allclose(d.std(axis=0), sigma, rtol=0.05)
+        corr = np.corrcoef(d.T)
+        assert np.all(np.abs(corr[np.triu_indices(3, 1)]) < 0.1)
+    assert all(r[2] == 1.0 for r in rows)
     # Spurious contacts happen in free space only.
     config = FaultConfig(spurious_fraction=1.0)
     simulator, system = _faults_in_simulator(config, [0.0, 0.0, 0.0])
