@@ -695,7 +695,8 @@ def coverage_of_run(out_dir: str | Path, record: dict) -> RunCoverage:
 
 def _fault_summary(diagram, context, faults, gp) -> dict:
     """What the faults did: the GP's conditioning at the end, the largest
-    joint torque over its effort limit and, with a push, whether the tip
+    joint torque over its effort limit, with dropouts held the number of
+    plant steps whose reading was missing and, with a push, whether the tip
     lost contact after the push began and how long after the push's start
     contact was back (the true sensor, every step)."""
     effort = diagram.GetSubsystemByName("effort_monitor")
@@ -706,6 +707,13 @@ def _fault_summary(diagram, context, faults, gp) -> dict:
         "gp_condition_number": _finite_or_none(gp.condition_number()),
         "max_effort_ratio": _finite_or_none(float(ratio)),
     }
+    if diagram.HasSubsystemNamed("reading_hold"):
+        hold = diagram.GetSubsystemByName("reading_hold")
+        summary["missing_readings"] = int(
+            hold.GetOutputPort("missing_readings").Eval(
+                hold.GetMyContextFromRoot(context)
+            )[0]
+        )
     if faults.push_on():
         push = diagram.GetSubsystemByName("tip_push")
         push_context = push.GetMyContextFromRoot(context)

@@ -349,9 +349,14 @@ def test_dropouts_on_top_of_the_other_faults_keep_the_force_bounded(tmp_path):
     )
     record = run(scenario, tmp_path, progress=False)
     s = record["summary"]
+    # Readings went missing: about 5 % of the plant steps (500 windows of
+    # 20 ms in 10 s: 0.05 +- 0.01), counted by the hold that covered them.
+    steps = round(s["sim_time_s"] / scenario.time_step)
+    assert 0.02 * steps < s["faults"]["missing_readings"] < 0.09 * steps
+    assert s["faults"]["missing_readings"] % 20 == 0  # whole windows
     assert s["max_contact_force_n"] <= 1.5 * s["force_limit_n"]
     assert s["faults"]["push_regain_contact_s"] is not None
-    assert s["faults"]["gp_condition_number"] < 1e6
+    assert s["faults"]["gp_condition_number"] < 1e4
     u = [x["uncertainty"] for x in record["samples"] if x["uncertainty"] is not None]
     assert np.all(np.isfinite(u)) and u[-1] < u[0]
 

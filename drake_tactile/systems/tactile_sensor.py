@@ -310,6 +310,10 @@ class ReadingHold(LeafSystem):
         - in_contact
         - contact_point
         - contact_force
+        - missing_readings
+
+    ``missing_readings`` counts the plant steps whose reading was missing
+    so far (run.json's ``summary.faults.missing_readings``).
     """
 
     def __init__(self, *, force_threshold: float, hold_time: float, period: float):
@@ -319,9 +323,10 @@ class ReadingHold(LeafSystem):
         self._point = self.DeclareVectorInputPort("contact_point", 3)
         self._force = self.DeclareVectorInputPort("contact_force", 3)
         self._valid = self.DeclareVectorInputPort("reading_valid", 1)
-        # The last reading that came (point, force) and how many readings
-        # in a row have been missing since (inf: none came yet).
-        initial = np.zeros(7)
+        # The last reading that came (point, force), how many readings in a
+        # row have been missing since (inf: none came yet) and how many have
+        # been missing in all.
+        initial = np.zeros(8)
         initial[6] = np.inf
         self._last = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -361,6 +366,14 @@ class ReadingHold(LeafSystem):
             lambda c, out: out.SetFromVector(self._reported.Eval(c)[3:6]),
             prerequisites_of_calc=held,
         )
+        self.DeclareVectorOutputPort(
+            "missing_readings",
+            1,
+            lambda c, out: out.SetAtIndex(
+                0, c.get_discrete_state(self._last).get_value()[7]
+            ),
+            prerequisites_of_calc={self.discrete_state_ticket(self._last)},
+        )
 
     def _came(self, context) -> bool:
         return self._valid.Eval(context)[0] > 0.5
@@ -382,6 +395,7 @@ class ReadingHold(LeafSystem):
             last[6] = 0.0
         else:
             last[6] += 1.0
+            last[7] += 1.0
         discrete_state.get_mutable_vector(self._last).SetFromVector(last)
 
 
