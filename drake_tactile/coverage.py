@@ -31,9 +31,9 @@ contact (a GP observation with target 0, eq. (1)) lies within
 order they came, the index of the first contact within the radius gives the
 coverage after any number of observations, hence a coverage curve against
 travel at no extra cost (:func:`coverage_after`). The radius is
-:data:`TOUCH_RADIUS_PER_LENGTH_SCALE` times the GP's length scale (5 cm at
-the paper's l = 0.2 m); docs/decisions.md ("Coverage") gives the
-measurements it was chosen on.
+:data:`TOUCH_RADIUS`, 5 cm, a quarter of the paper's length scale, the same
+for every scenario; docs/decisions.md ("Coverage") gives the measurements
+it was chosen on.
 
 Shape scores (:func:`shape_scores`), as in published tactile reconstruction
 work: with ``tau`` a tolerance, *precision* is the share of the learned
@@ -69,7 +69,7 @@ from .metrics import (
 __all__ = [
     "CLEARANCE",
     "F_SCORE_TOLERANCES",
-    "TOUCH_RADIUS_PER_LENGTH_SCALE",
+    "TOUCH_RADIUS",
     "Reach",
     "ReachableSurface",
     "RunCoverage",
@@ -87,9 +87,11 @@ CLEARANCE = 0.9
 """The probe at a reachable point may come this fraction of its radius close
 to the object (1 would ask for exact tangency, which numerics break)."""
 
-TOUCH_RADIUS_PER_LENGTH_SCALE = 0.25
-"""A true point is learned once a contact lies within this many GP length
-scales of it (docs/decisions.md, "Coverage")."""
+TOUCH_RADIUS = 0.05
+"""A true point is learned once a contact lies within this distance [m] of
+it: a quarter of the paper's length scale l = 0.2 m, and fixed, so that
+runs with another l are judged by the same measure (docs/decisions.md,
+"Coverage")."""
 
 F_SCORE_TOLERANCES = (0.01, 0.02)
 """The tolerances [m] of the reported F-scores."""
@@ -330,7 +332,7 @@ def score_run(
     targets,
     counts,
     *,
-    length_scale: float,
+    touch_radius: float = TOUCH_RADIUS,
     z_min: float | None = None,
     seed: int = 0,
 ) -> RunCoverage:
@@ -343,7 +345,7 @@ def score_run(
     surface = reachable(obj, reach, seed=seed)
     R = surface.reachable_points
     n = len(np.asarray(targets).reshape(-1))
-    radius = TOUCH_RADIUS_PER_LENGTH_SCALE * float(length_scale)
+    radius = float(touch_radius)
     first = first_touch_index(R, observations, targets, radius)
     curve = coverage_after(first, counts)
     final = coverage_after(first, [n])[0]

@@ -665,7 +665,6 @@ def score_coverage(scenario, obj, mesh, points, values, counts) -> RunCoverage:
         np.asarray(points),
         np.asarray(values),
         counts,
-        length_scale=scenario.gp.length_scale,
         z_min=scenario.strategy.z_limit,
         seed=scenario.seed,
     )

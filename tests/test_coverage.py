@@ -177,7 +177,6 @@ def test_score_run_puts_the_figures_together():
         X,
         np.zeros(len(X)),
         [0, 10_000, 20_000],
-        length_scale=0.2,
         seed=9,
     )
     s = run.summary
