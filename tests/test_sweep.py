@@ -362,41 +362,49 @@ def test_second_invocation_runs_nothing_and_a_killed_case_runs_again(
 
 
 @pytest.mark.slow
-def test_a_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path):
-    """A case whose run raises (here: its mesh file vanished after the spec
-    was checked) is recorded as failed with a one-line error; the next case
-    still runs and the exit status says a case failed."""
-    mesh = tmp_path / "tube.obj"
-    shutil.copy(ROOT / "models" / "objects" / "bent_tube.obj", mesh)
+def test_a_failing_case_is_recorded_the_sweep_goes_on_and_runs_it_again(tmp_path):
+    """A case whose run raises (here: a file stands where its run writes
+    its scene folder) is recorded as failed with a one-line error, the other
+    case still runs, and the CLI's exit status says a case failed; once the
+    cause is gone the next invocation runs the failed case again, and only
+    that one."""
     spec = _spec(
         tmp_path,
-        f"""
+        """
 name: failing
 scenario: sphere_greedy
 set: ["stop.max_travel=0.05"]
 objects:
-  - {{shape: mesh, path: {mesh}}}
-  - {{shape: sphere, radius: 0.1}}
-strategies: [random]
+  - {shape: sphere, radius: 0.1}
+  - {shape: sphere, radius: 0.12}
+strategies: [greedy]
 """,
     )
     out = tmp_path / "out"
-    run_sweep(spec, out, workers=1, progress=False)  # both cases run
-    mesh.unlink()
-    (out / "cases" / "tube_random_s0" / "case.json").unlink()  # "killed"
-    sweep_module._run_local(
-        [str(out / "cases" / c) for c in ("tube_random_s0", "sphere_random_s0")],
-        1,
-        sweep_module._Bar(2, enabled=False),
-    )
-    result = report(out, progress=False)
-    rows = {r["object"]: r for r in result["rows"]}
-    assert result["n_failed"] == 1
-    assert rows["tube"]["status"] == "failed"
-    assert "mesh file not found" in rows["tube"]["error"]
-    assert "\n" not in rows["tube"]["error"]
-    assert rows["sphere"]["status"] == "done"
+    sweep = [*CLI, "sweep", str(spec), "--out", str(out), "--workers", "1"]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    first = subprocess.run(sweep, capture_output=True, text=True, env=env)
+    assert first.returncode == 0, first.stderr
+    case = out / "cases" / "sphere1_greedy_s0"
+    (case / "case.json").unlink()
+    shutil.rmtree(case / "scene")
+    (case / "scene").write_text("in the way")
+    second = subprocess.run(sweep, capture_output=True, text=True, env=env)
+    assert second.returncode == 1, second.stderr
+    assert "1 already finished, 1 to run" in second.stdout
+    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
+    assert rows["sphere1_greedy_s0"]["status"] == "failed"
+    assert "\n" not in rows["sphere1_greedy_s0"]["error"]
+    assert "scene" in rows["sphere1_greedy_s0"]["error"]
+    assert rows["sphere2_greedy_s0"]["status"] == "done"
     assert "## Failed cases" in (out / "summary.md").read_text()
+    # The cause removed, the failed case is run again and the sweep is whole.
+    (case / "scene").unlink()
+    done = subprocess.run(sweep, capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    assert "1 already finished, 1 to run" in done.stdout
+    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
+    assert {r["status"] for r in rows.values()} == {"done"}
 
 
 @pytest.mark.slow
