@@ -70,10 +70,32 @@ class ObjectConfig:
 
 
 @dc.dataclass
+class PoseConfig:
+    """A pose in world: a position [m] and roll, pitch, yaw [rad]."""
+
+    xyz: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dc.dataclass
+class ProbeConfig:
+    """The probe sphere welded to an arm's ``tip_link`` (kind "arm")."""
+
+    # Radius [m].
+    radius: float = 0.02
+    # Its centre in the tip link's frame [m]; its direction is the probe's
+    # axis (the tip link's z axis when zero).
+    offset: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.05])
+    # Mass [kg].
+    mass: float = 0.05
+
+
+@dc.dataclass
 class RobotConfig:
     """Which robot explores, and where it starts."""
 
-    # "cylinder" (the paper's 6-DoF simulation robot) or "pr2".
+    # "cylinder" (the paper's 6-DoF simulation robot), "pr2", or "arm" (any
+    # arm from its URDF: model, base_link, tip_link, probe below).
     kind: str = "cylinder"
     # Initial position of the tip (ball) centre in world [m].
     initial_tip_position: list[float] = dc.field(
@@ -90,6 +112,21 @@ class RobotConfig:
     # PR2 only: base_footprint position in world [m] and yaw [rad].
     base_position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     base_yaw: float = 0.0
+    # Arm only: its description, a .urdf path (relative to the scenario) or
+    # a package:// URL (example-robot-data's, once installed).
+    model: str | None = None
+    # Arm only: the link welded to the world at base_pose, and the link the
+    # probe is welded to.
+    base_link: str | None = None
+    tip_link: str | None = None
+    base_pose: PoseConfig = dc.field(default_factory=PoseConfig)
+    probe: ProbeConfig = dc.field(default_factory=ProbeConfig)
+    # Arm only: the probe's axis at the start, in world (the start posture's
+    # IK puts the probe at initial_tip_position pointing along this).
+    tip_pointing: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, -1.0])
+    # Arm only: the controlled joints (default: every movable joint from
+    # base_link to tip_link); the others are welded at zero.
+    joints: list[str] | None = None
 
 
 @dc.dataclass
@@ -566,6 +603,49 @@ def _finite_vector(values, size: int, what: str) -> None:
     )
 
 
+def _validate_arm(s: Scenario) -> None:
+    """An arm's fields, and its description read (robots/description.py)."""
+    from drake_tactile.robots.description import (
+        DescriptionError,
+        installed_packages,
+        prepare_urdf,
+        resolve_url,
+    )
+
+    r = s.robot
+    for key in ("model", "base_link", "tip_link"):
+        _check(
+            isinstance(getattr(r, key), str) and getattr(r, key),
+            f"robot.{key} is required for robot.kind 'arm'",
+        )
+    _check(
+        _is_number(r.probe.radius) and r.probe.radius > 0,
+        f"robot.probe.radius must be a number > 0, got {r.probe.radius}",
+    )
+    _check(
+        _is_number(r.probe.mass) and r.probe.mass > 0,
+        f"robot.probe.mass must be a number > 0, got {r.probe.mass}",
+    )
+    _finite_vector(r.probe.offset, 3, "robot.probe.offset")
+    _finite_vector(r.tip_pointing, 3, "robot.tip_pointing")
+    _check(math.hypot(*r.tip_pointing) > 0, "robot.tip_pointing must be nonzero")
+    _finite_vector(r.base_pose.xyz, 3, "robot.base_pose.xyz")
+    _finite_vector(r.base_pose.rpy, 3, "robot.base_pose.rpy")
+    try:
+        packages = installed_packages()
+        path = resolve_url(r.model, packages, Path(s.base_dir or "."))
+        prepare_urdf(
+            path,
+            base_link=r.base_link,
+            tip_link=r.tip_link,
+            joints=r.joints,
+            packages=packages,
+            cache_dir=None,
+        )
+    except DescriptionError as e:
+        raise ScenarioError(str(e)) from None
+
+
 def validate_scenario(s: Scenario) -> None:
     """Raises ScenarioError when a value is out of its meaningful range."""
     _check(s.robot.kind in _ROBOTS, f"unknown robot '{s.robot.kind}'; use {_ROBOTS}")
@@ -591,6 +671,8 @@ def validate_scenario(s: Scenario) -> None:
         s.sensor.mode in _SENSOR_MODES,
         f"unknown sensor mode '{s.sensor.mode}'; use {_SENSOR_MODES}",
     )
+    if s.robot.kind == "arm":
+        _validate_arm(s)
     _finite_vector(s.robot.initial_tip_position, 3, "robot.initial_tip_position")
     _finite_vector(s.robot.approach_direction, 3, "robot.approach_direction")
     _check(

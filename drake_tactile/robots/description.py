@@ -191,10 +191,10 @@ def _visuals(link, collision_meshes, packages, base_dir, cache_dir, counts) -> N
         source = resolve_url(mesh.get("filename", ""), packages, base_dir)
         suffix = source.suffix.lower()
         if source.is_file() and suffix == ".obj":
-            mesh.set("filename", str(source.resolve()))
+            mesh.set("filename", source.resolve().as_uri())
             continue
         if source.is_file() and suffix == ".stl":
-            mesh.set("filename", str(_obj_copy(source, cache_dir)))
+            mesh.set("filename", _obj_copy(source, cache_dir).resolve().as_uri())
             counts["converted"] += 1
             continue
         fallback = next(
@@ -209,7 +209,7 @@ def _visuals(link, collision_meshes, packages, base_dir, cache_dir, counts) -> N
             link.remove(visual)
             counts["dropped"] += 1
             continue
-        mesh.set("filename", str(_obj_copy(fallback, cache_dir)))
+        mesh.set("filename", _obj_copy(fallback, cache_dir).resolve().as_uri())
         counts["replaced"] += 1
 
 
@@ -220,13 +220,14 @@ def prepare_urdf(
     tip_link: str,
     joints: list[str] | None = None,
     packages: dict[str, Path],
-    cache_dir: Path,
+    cache_dir: Path | None,
 ) -> PreparedArm:
     """Reads the URDF at ``path`` and prepares it (the module docstring).
 
     ``joints`` (optional) names the controlled joints; by default every
-    movable joint of the chain. Raises DescriptionError with one line naming
-    the scenario field at fault.
+    movable joint of the chain. With ``cache_dir`` None the visual meshes
+    are left as they are (a check of the description only). Raises
+    DescriptionError with one line naming the scenario field at fault.
     """
     path = Path(path)
     if not path.is_file():
@@ -339,7 +340,8 @@ def prepare_urdf(
         for node in collisions:
             link.remove(node)
         n_collisions += len(collisions)
-        _visuals(link, meshes, packages, path.parent, Path(cache_dir), counts)
+        if cache_dir is not None:
+            _visuals(link, meshes, packages, path.parent, Path(cache_dir), counts)
         _fixed_inertia(link, notes)
     if n_collisions:
         notes.append(

@@ -7,11 +7,13 @@ in ``ROBOTS`` below (docs/architecture.md, "Adding a robot").
 
 from __future__ import annotations
 
-from drake_tactile.robots import cylinder, pr2
+from drake_tactile.robots import arm, cylinder, pr2
 from drake_tactile.robots.common import Robot
 
 #: ``robot.kind`` -> the robot, in the order the scenario errors list them.
-ROBOTS: dict[str, Robot] = {robot.kind: robot for robot in (cylinder.ROBOT, pr2.ROBOT)}
+ROBOTS: dict[str, Robot] = {
+    robot.kind: robot for robot in (cylinder.ROBOT, pr2.ROBOT, arm.ROBOT)
+}
 #: The kinds a scenario may name.
 ROBOT_KINDS: tuple[str, ...] = tuple(ROBOTS)
 
