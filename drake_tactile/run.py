@@ -21,6 +21,7 @@ import dataclasses as dc
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -304,6 +305,7 @@ def run(
     Returns the dict written to ``run.json``.
     """
     out = Path(out_dir)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     if scenario.strategy.kind in PROBING_STRATEGIES:
         return _run_probing(scenario, out)
@@ -311,7 +313,12 @@ def run(
 
     write_text_atomic(out / SCENARIO_FILE, yaml_dump_typed(scenario))
     obj = scenario_object(scenario)
-    diagram = build_exploration_diagram(scenario, meshcat, scene_dir=out / "scene")
+    try:
+        diagram = build_exploration_diagram(scenario, meshcat, scene_dir=out / "scene")
+    except ValueError:  # e.g. an arm's start out of reach: leave no folder
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     t0 = 0.0 if resume is None else resume.time_s

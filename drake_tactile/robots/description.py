@@ -260,8 +260,15 @@ def prepare_urdf(
     dropped = sorted(set(links) - keep)
     for name in dropped:
         root.remove(links[name])
+
+    def inside(joint) -> bool:
+        return (
+            joint.find("child").get("link") in keep
+            and joint.find("parent").get("link") in keep
+        )
+
     for joint in all_joints:
-        if joint.find("child").get("link") not in keep:
+        if not inside(joint):
             root.remove(joint)
     if dropped:
         more = ", ..." if len(dropped) > 4 else ""
@@ -269,7 +276,7 @@ def prepare_urdf(
             f"kept the links below robot.base_link '{base_link}'; dropped "
             f"{len(dropped)} ({', '.join(dropped[:4])}{more})"
         )
-    kept_joints = [j for j in all_joints if j.find("child").get("link") in keep]
+    kept_joints = [j for j in all_joints if inside(j)]
     chain = [
         j for j in _chain(kept_joints, base_link, tip_link) if j.get("type") in MOVABLE
     ]
