@@ -1,0 +1,60 @@
+# A Universal Robots UR5 from its own description (example-robot-data's
+# ur5_robot.urdf; `pip install -e '.[robots]'`, which `make` does) explores
+# a 22 cm salad bowl resting upside down on the floor in front of it, with
+# the Panda scenario's settings (scenarios/panda_box_greedy.yaml). What the
+# robot knows before it touches: the floor (z = 0), its reach, and that the
+# object lies ahead (+x).
+name: ur5_bowl_greedy
+seed: 0
+object:
+  shape: salad_bowl
+  diameter: 0.22
+  height: 0.08
+  # Upside down, on its rim: the centre of the rim circle on the floor.
+  upside_down: true
+  position: [0.5, 0.1, 0.0]
+robot:
+  kind: arm
+  model: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
+  base_link: base_link
+  # The tool flange; the probe's centre 10 cm beyond it along its z axis.
+  tip_link: tool0
+  probe: {radius: 0.02, offset: [0.0, 0.0, 0.10], mass: 0.05}
+  # 30 cm ahead of the base, 6 cm above the floor (the probe's radius and
+  # 4 cm), pointing down; the object lies along +x.
+  initial_tip_position: [0.30, 0.1, 0.06]
+  tip_pointing: [0.0, 0.0, -1.0]
+  approach_direction: [1.0, 0.0, 0.0]
+  # From the floor: the probe's radius + 2.5 cm; the upper limit is the
+  # arm's comfortable reach, not the object.
+  min_tip_height: 0.045
+  max_tip_height: 0.40
+strategy:
+  kind: greedy
+  acquisition: variance
+  alpha: 0.04
+# The Panda scenario's controller settings, unchanged (on this bowl over
+# 2 m: contact 100 %, largest force 3.2 N; docs/results.md).
+controller:
+  push_speed: 0.07
+  normal_hold_weight: 1.0
+  measured_normal_weight: 0.5
+  max_step: 0.02
+  compliance: 0.8
+  limit_force_proportional_gain: 50.0
+  height_wall_stiffness: 2000.0
+  height_wall_damping: 50.0
+  lost_contact_normal: true
+  slide_along_height_limits: true
+  level_push_at_height_limits: true
+gp:
+  # The probe's centre beside each contact, as the PR2 does.
+  tip_free_space_in_contact: true
+  # The arm's reachable region in front of it, above the floor.
+  workspace_lower: [0.2, -0.2, 0.02]
+  workspace_upper: [0.8, 0.4, 0.4]
+  surface_resolution: 0.01
+  surface_period: 2.0
+stop:
+  max_travel: 2.0
+  max_sim_time: 120.0
