@@ -1,7 +1,8 @@
 """Real-time factor of the exploration loop, against baselines in the same run.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/closed_loop.py \\
-        [--scenario box_greedy pr2_bowl_greedy] [--sim-time 20 | --whole]
+        [--scenario box_greedy pr2_bowl_greedy panda_box_greedy]
+        [--sim-time 20 | --whole]
 
 Measured: the full exploration diagram of a scenario (sensor, 5 Hz GP,
 strategy, 100 Hz IK, 1 kHz Python PD + limit force), over its first
@@ -19,7 +20,8 @@ Baselines, the same plant and scene with no exploration system in the loop:
   loop's, to the bit, and says so.
 - ``constant``: the cylinder robot's tip pressed on the object by a constant
   force (contact, but no sliding); the PR2 held at its start posture above
-  the bowl (no contact at all). The older baseline, kept for comparison.
+  the bowl (no contact at all); an arm (robot.kind "arm") held at its start
+  posture by its gravity torques. The older baseline, kept for comparison.
 
 Prints each diagram's wall time and real-time factor and, as its last line,
 the loop's cost over each baseline. Machines here are noisy: compare ratios.
@@ -174,6 +176,12 @@ def constant_diagram(scenario):
         builder.Connect(
             source.get_output_port(), plant.get_applied_generalized_force_input_port()
         )
+    elif scenario.robot.kind == "arm":
+        # Held at its start posture: the gravity torques there, constant.
+        context = plant.CreateDefaultContext()
+        plant.SetPositions(context, spec.q_nominal)
+        tau = -plant.CalcGravityGeneralizedForces(context)
+        push = np.linalg.pinv(plant.MakeActuationMatrix()) @ tau
     else:
         # Gravity on z and a 3 N push along the approach: the tip rests on
         # the object.
@@ -330,16 +338,21 @@ def measure(
 
 
 def _label(name: str, scenario) -> str:
-    """``pr2``, ``box`` or the scenario's name, for the last line."""
+    """``pr2``, ``box``, an arm's scenario name up to its first ``_``
+    (``panda``) or the scenario's name, for the last line."""
     if scenario.robot.kind == "pr2":
         return "pr2"
+    if scenario.robot.kind == "arm":
+        return name.split("_")[0]
     return "box" if name.startswith("box") else name
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--scenario", nargs="+", default=["box_greedy", "pr2_bowl_greedy"]
+        "--scenario",
+        nargs="+",
+        default=["box_greedy", "pr2_bowl_greedy", "panda_box_greedy"],
     )
     span = parser.add_mutually_exclusive_group()
     span.add_argument("--sim-time", type=float, default=20.0)
