@@ -54,15 +54,20 @@ def test_show_draws_the_run_and_serves_its_recording(finished_run):
         server.shutdown()
 
 
-@pytest.mark.slow
-def test_show_from_the_cli_without_a_terminal(finished_run):
-    result = subprocess.run(
-        [sys.executable, "-m", "drake_tactile.cli", "show", str(finished_run)],
+def _show_cli(run_dir, *args):
+    """``drake-tactile show RUN_DIR ARGS`` as a user runs it, no terminal."""
+    return subprocess.run(
+        [sys.executable, "-m", "drake_tactile.cli", "show", str(run_dir), *args],
         capture_output=True,
         text=True,
         stdin=subprocess.DEVNULL,
         timeout=120,
     )
+
+
+@pytest.mark.slow
+def test_show_from_the_cli_without_a_terminal(finished_run):
+    result = _show_cli(finished_run)
     assert result.returncode == 0, result.stderr
     assert "Meshcat: http://localhost:" in result.stdout
     assert "meshcat.html" in result.stdout
@@ -113,12 +118,7 @@ def test_show_without_a_recording_or_a_scenario_file(finished_run, tmp_path):
     assert url is None and server is None
     assert meshcat.HasPath(f"{PREFIX}/learned_surface")
     (partial / "data.npz").unlink()
-    result = subprocess.run(
-        [sys.executable, "-m", "drake_tactile.cli", "show", str(partial)],
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-    )
+    result = _show_cli(partial)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
         f"drake-tactile: error: no data.npz in {partial}: the run wrote no results"
@@ -130,13 +130,7 @@ def test_meshcat_host_on_explore_and_show(finished_run, tmp_path):
     """--meshcat-host puts Meshcat (and show's recording server) on the
     address asked for, not on the default localhost."""
     cli = [sys.executable, "-m", "drake_tactile.cli"]
-    shown = subprocess.run(
-        [*cli, "show", str(finished_run), "--meshcat-host", "127.0.0.1"],
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-        timeout=120,
-    )
+    shown = _show_cli(finished_run, "--meshcat-host", "127.0.0.1")
     assert shown.returncode == 0, shown.stderr
     assert "Meshcat: http://127.0.0.1:" in shown.stdout
     assert "Recording: http://127.0.0.1:" in shown.stdout

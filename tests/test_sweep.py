@@ -894,27 +894,7 @@ def test_sigterm_stops_a_parallel_sweep_at_once_and_keeps_what_it_learned(tmp_pa
     workers end with it: none goes on to the cases still queued (the
     executor had queued one more per worker; before the fix its workers
     ran those on after the sweep had gone)."""
-    spec = _spec(
-        tmp_path,
-        """
-name: long
-scenario: sphere_greedy
-set: ["stop.max_travel=50"]
-objects:
-  - {shape: sphere, radius: 0.12}
-seeds: [0, 1, 2, 3]
-strategies: [greedy]
-""",
-    )
-    out = tmp_path / "out"
-    process = subprocess.Popen(
-        [*CLI, "sweep", str(spec), "--out", str(out), "--workers", "2"],
-        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # its own process group, for the clean-up
-    )
+    process, out = _start_long_sweep(tmp_path, seeds=4)
     try:
         _stop_a_long_sweep(process, out)
         # No worker left in the sweep's process group, and the queued
@@ -927,10 +907,46 @@ strategies: [greedy]
             case = out / "cases" / f"sphere_greedy_s{seed}"
             assert not (case / "tactile_log.csv").exists()
     finally:
-        try:  # a failed test leaves no sweep or worker behind
-            os.killpg(process.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        _kill_group(process)  # a failed test leaves no sweep or worker behind
+    _assert_every_case_incomplete(out)
+
+
+def _start_long_sweep(tmp_path, seeds: int, **popen):
+    """A sweep of ``seeds`` sphere cases of 50 m each (an hour), on 2
+    workers in its own process group (for the clean-up)."""
+    spec = _spec(
+        tmp_path,
+        f"""
+name: long
+scenario: sphere_greedy
+set: ["stop.max_travel=50"]
+objects:
+  - {{shape: sphere, radius: 0.12}}
+seeds: {list(range(seeds))}
+strategies: [greedy]
+""",
+    )
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [*CLI, "sweep", str(spec), "--out", str(out), "--workers", "2"],
+        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        **popen,
+    )
+    return process, out
+
+
+def _kill_group(process) -> None:
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def _assert_every_case_incomplete(out) -> None:
     report(out, progress=False)
     rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
     assert {r["status"] for r in rows.values()} == {"incomplete"}
@@ -947,38 +963,12 @@ def test_ctrl_c_stops_a_parallel_sweep_and_keeps_what_it_learned(tmp_path):
     """Ctrl-C in a terminal signals the sweep and its workers at once: the
     running cases write what they learned ("interrupted", no case.json),
     and the CLI exits 130 with one line."""
-    spec = _spec(
-        tmp_path,
-        """
-name: long
-scenario: sphere_greedy
-set: ["stop.max_travel=50"]
-objects:
-  - {shape: sphere, radius: 0.12}
-seeds: [0, 1]
-strategies: [greedy]
-""",
-    )
-    out = tmp_path / "out"
-    process = subprocess.Popen(
-        [*CLI, "sweep", str(spec), "--out", str(out), "--workers", "2"],
-        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-        preexec_fn=_default_sigint,
-    )
+    process, out = _start_long_sweep(tmp_path, seeds=2, preexec_fn=_default_sigint)
     try:
         _stop_a_long_sweep(process, out, signal.SIGINT, 130, "interrupted")
     finally:
-        try:
-            os.killpg(process.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-    report(out, progress=False)
-    rows = {r["case_id"]: r for r in _rows(out / "summary.csv")}
-    assert {r["status"] for r in rows.values()} == {"incomplete"}
+        _kill_group(process)  # a failed test leaves no sweep or worker behind
+    _assert_every_case_incomplete(out)
 
 
 def _group_alive(pgid: int) -> bool:
