@@ -114,15 +114,16 @@ def test_math_floor_imports_no_pydrake(path):
 
 def test_a_robot_module_shares_only_common():
     """Robot modules import nothing of each other: what they share is in
-    robots/common.py; only the registry knows them all."""
+    robots/common.py (and robots/description.py, the URDF loader any robot
+    may use); only the registry knows them all."""
     robots = PACKAGE / "robots"
+    shared = ("drake_tactile.robots.common", "drake_tactile.robots.description")
     for path in sorted(robots.glob("*.py")):
-        if path.stem in ("__init__", "common", "registry"):
+        if path.stem in ("__init__", "common", "registry", "description"):
             continue
         others = [
             m
             for _, m in _imported(path)
-            if m.startswith("drake_tactile.robots")
-            and m != "drake_tactile.robots.common"
+            if m.startswith("drake_tactile.robots") and m not in shared
         ]
         assert not others, f"robots/{path.name} imports {others}"
