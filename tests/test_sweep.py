@@ -961,11 +961,15 @@ def _default_sigint():
 @pytest.mark.slow
 def test_ctrl_c_stops_a_parallel_sweep_and_keeps_what_it_learned(tmp_path):
     """Ctrl-C in a terminal signals the sweep and its workers at once: the
-    running cases write what they learned ("interrupted", no case.json),
+    running cases write what they learned (no case.json),
     and the CLI exits 130 with one line."""
     process, out = _start_long_sweep(tmp_path, seeds=2, preexec_fn=_default_sigint)
     try:
-        _stop_a_long_sweep(process, out, signal.SIGINT, 130, "interrupted")
+        # A worker stops on the first signal it handles: its own SIGINT or
+        # the SIGTERM the sweep then sends it (seen either way).
+        _stop_a_long_sweep(
+            process, out, signal.SIGINT, 130, ("interrupted", "terminated (SIGTERM)")
+        )
     finally:
         _kill_group(process)  # a failed test leaves no sweep or worker behind
     _assert_every_case_incomplete(out)
@@ -985,7 +989,7 @@ def _group_alive(pgid: int) -> bool:
 
 
 def _stop_a_long_sweep(
-    process, out, sig=signal.SIGTERM, code=143, reason="terminated (SIGTERM)"
+    process, out, sig=signal.SIGTERM, code=143, reason=("terminated (SIGTERM)",)
 ):
     logs = [
         out / "cases" / f"sphere_greedy_s{seed}" / "tactile_log.csv" for seed in (0, 1)
@@ -1009,7 +1013,7 @@ def _stop_a_long_sweep(
     for log in logs:
         case = log.parent
         record = json.loads((case / "run.json").read_text())
-        assert record["summary"]["stop_reason"] == reason
+        assert record["summary"]["stop_reason"] in reason
         # What it learned: at least every point of its log (the log, the
         # SIGKILL safety net, may miss the point of the tick it was stopped
         # in), and at least the 4 waited for.
