@@ -826,7 +826,11 @@ def case_row(case: dict, case_dir: Path, records: dict | None = None) -> dict:
     if record is None:
         return row
     if "coverage" not in record["summary"]:
-        _add_coverage(record, case_dir)
+        try:
+            _add_coverage(record, case_dir)
+        except Exception as e:  # its folder lacks what scoring needs: say so
+            record["summary"]["coverage"] = None
+            row["error"] = f"coverage not scored: {type(e).__name__}: {first_line(e)}"
     if records is not None:
         records[case["case_id"]] = record
     s = record["summary"]

@@ -461,7 +461,7 @@ def _fake_case(
             "hausdorff_m": hv,
             "p95_m": hv,
             "mean_distance_m": hv / 2,
-            "coverage": coverage * (k + 1) / len(u),
+            **({} if coverage is None else {"coverage": coverage * (k + 1) / len(u)}),
         }
         for k, ((t, uv), (_, hv)) in enumerate(zip(u, h, strict=True))
     ]
@@ -477,10 +477,11 @@ def _fake_case(
         "final_mean_distance_m": h[-1][1] / 2,
         "realtime_factor": 1.0,
         "stop_reason": "travel budget",
-        "coverage": coverage,
         "fscore_2cm": 0.9,
         "chamfer_m": 0.01,
     }
+    if coverage is not None:
+        summary["coverage"] = coverage
     if faults is not None:
         summary["faults"] = faults
     (d / "run.json").write_text(json.dumps({"samples": samples, "summary": summary}))
@@ -583,6 +584,30 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
     (out / "cases" / "a" / "run.json").write_text(json.dumps(record))
     row = case_row(cases[0], out / "cases" / "a")
     assert row["pass_coverage"] and not row["pass_shape"] and not row["pass_all"]
+
+
+def test_a_case_that_cannot_be_scored_for_coverage_keeps_its_row(tmp_path):
+    """A run.json without coverage whose folder lacks the files to score it
+    (no scenario.yaml, no data.npz): the report still has its row, says why
+    in its error column, and the coverage criterion fails."""
+    out = tmp_path / "sweep"
+    case = _fake_case(
+        out,
+        "a",
+        "box / greedy",
+        "greedy",
+        u=[(0.5, 2.0), (1.2, 1.0), (3.0, 0.1)],
+        h=[(0.5, 0.30), (1.2, 0.12), (3.0, 0.04)],
+        contact=0.95,
+        force=3.0,
+        travel=3.0,
+        coverage=None,
+    )
+    (out / "sweep.json").write_text(json.dumps({"name": "hand", "cases": [case]}))
+    (row,) = report(out, progress=False)["rows"]
+    assert row["status"] == "done" and row["coverage_end"] is None
+    assert row["error"].startswith("coverage not scored: ")
+    assert row["pass_contact"] and not row["pass_coverage"] and not row["pass_all"]
 
 
 def _compared_pair(tmp_path):
