@@ -12,9 +12,9 @@ parses, each change reported in one line (``PreparedArm.notes``):
 - every ``<transmission>`` is dropped: the loader adds one actuator per
   chain joint, with the effort limit the file states;
 - visual meshes Drake cannot show are converted: an STL to an OBJ with
-  libigl (cached beside the run); a mesh Drake cannot read (COLLADA, or a
-  missing file) is replaced by the link's collision mesh, converted the
-  same way, or dropped when there is none;
+  libigl (cached); a mesh Drake cannot read (COLLADA, or a missing file) is
+  replaced by the link's collision mesh, converted the same way, or by its
+  collision boxes, cylinders and spheres, or dropped when it has none;
 - an inertia whose principal moments break the triangle inequality (Drake
   warns and its contact solver may misbehave) has its two smaller moments
   raised to meet it; a link with a negative mass is refused.
@@ -183,7 +183,23 @@ def _obj_copy(source: Path, cache_dir: Path) -> Path:
     return target
 
 
-def _visuals(link, collision_meshes, packages, base_dir, cache_dir, counts) -> None:
+PRIMITIVES = ("box", "cylinder", "sphere")
+
+
+def _visuals(link, collisions, packages, base_dir, cache_dir, counts) -> None:
+    """Makes the link's visuals ones Drake shows (the module docstring);
+    ``collisions`` are the link's ``<collision>`` elements, already removed
+    from it."""
+    collision_meshes = [
+        resolve_url(m.get("filename", ""), packages, base_dir)
+        for m in (c.find("geometry/mesh") for c in collisions)
+        if m is not None
+    ]
+    primitives = [
+        c
+        for c in collisions
+        if any(c.find(f"geometry/{kind}") is not None for kind in PRIMITIVES)
+    ]
     for visual in list(link.findall("visual")):
         mesh = visual.find("geometry/mesh")
         if mesh is None:
@@ -207,7 +223,13 @@ def _visuals(link, collision_meshes, packages, base_dir, cache_dir, counts) -> N
         )
         if fallback is None:
             link.remove(visual)
-            counts["dropped"] += 1
+            if primitives:  # the collision boxes, cylinders and spheres
+                for collision in primitives:
+                    shown = ET.SubElement(link, "visual")
+                    shown.extend(list(collision))
+                counts["primitives"] += 1
+            else:
+                counts["dropped"] += 1
             continue
         mesh.set("filename", _obj_copy(fallback, cache_dir).resolve().as_uri())
         counts["replaced"] += 1
@@ -335,20 +357,15 @@ def prepare_urdf(
             f"dropped {len(transmissions)} <transmission> element(s): one actuator "
             "per chain joint instead, with the file's effort limits"
         )
-    counts = {"converted": 0, "replaced": 0, "dropped": 0}
+    counts = {"converted": 0, "replaced": 0, "primitives": 0, "dropped": 0}
     n_collisions = 0
     for link in root.findall("link"):
         collisions = link.findall("collision")
-        meshes = [
-            resolve_url(m.get("filename", ""), packages, path.parent)
-            for m in (c.find("geometry/mesh") for c in collisions)
-            if m is not None
-        ]
         for node in collisions:
             link.remove(node)
         n_collisions += len(collisions)
         if cache_dir is not None:
-            _visuals(link, meshes, packages, path.parent, Path(cache_dir), counts)
+            _visuals(link, collisions, packages, path.parent, Path(cache_dir), counts)
         _fixed_inertia(link, notes)
     if n_collisions:
         notes.append(
@@ -359,7 +376,8 @@ def prepare_urdf(
         notes.append(
             f"visual meshes: {counts['converted']} STL converted to OBJ, "
             f"{counts['replaced']} that Drake cannot read replaced by the link's "
-            f"collision mesh, {counts['dropped']} dropped"
+            f"collision mesh, {counts['primitives']} by its collision shapes, "
+            f"{counts['dropped']} dropped"
         )
     return PreparedArm(
         urdf=ET.tostring(root, encoding="unicode"),
