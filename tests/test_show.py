@@ -16,14 +16,28 @@ from drake_tactile.run import run
 from drake_tactile.scenario import load_scenario
 from drake_tactile.show import PREFIX, show, shown_run
 
+RUN_MESHCAT = {}
+
 
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("show") / "run"
     scenario = load_scenario("sphere_greedy")
     scenario.stop.max_travel = 0.3
-    run(scenario, out, meshcat=Meshcat(), progress=False)
+    RUN_MESHCAT["meshcat"] = Meshcat()
+    run(scenario, out, meshcat=RUN_MESHCAT["meshcat"], progress=False)
     return out
+
+
+@pytest.mark.slow
+def test_the_run_leaves_the_unlearned_surface_in_its_meshcat(finished_run):
+    """The run itself draws the reachable surface it did not learn (as show
+    does), before its recording is written."""
+    from drake_tactile.systems.visualizer import UNLEARNED_PATH
+
+    summary = json.loads((finished_run / "run.json").read_text())["summary"]
+    assert summary["coverage"] < 1.0
+    assert RUN_MESHCAT["meshcat"].HasPath(UNLEARNED_PATH)
 
 
 @pytest.mark.slow
