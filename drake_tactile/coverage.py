@@ -52,14 +52,14 @@ from __future__ import annotations
 import dataclasses as dc
 import math
 
-import igl
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .geometry import face_areas, sample_triangles
 from .metrics import (
     DEFAULT_SAMPLES_PER_M2,
     SUPPORT_BAND,
+    distance_to_mesh,
+    estimate_samples,
     mesh_arrays,
     sample_count,
     true_area,
@@ -81,6 +81,7 @@ __all__ = [
     "reachable_mask",
     "score_run",
     "shape_scores",
+    "unlearned_points",
 ]
 
 CLEARANCE = 0.9
@@ -219,18 +220,19 @@ class ShapeScores:
     def as_dict(self, tolerances=F_SCORE_TOLERANCES) -> dict[str, float | None]:
         """``fscore_2cm``, ``precision_2cm``, ``recall_2cm``, ..., ``chamfer_m``
         (``nan`` as ``None``)."""
-
-        def clean(v):
-            return None if math.isnan(v) else float(v)
-
         out = {}
         for k, tau in enumerate(tolerances):
             tag = f"{100 * tau:g}cm"
-            out[f"fscore_{tag}"] = clean(self.fscore[k])
-            out[f"precision_{tag}"] = clean(self.precision[k])
-            out[f"recall_{tag}"] = clean(self.recall[k])
-        out["chamfer_m"] = clean(self.chamfer)
+            out[f"fscore_{tag}"] = _or_none(self.fscore[k])
+            out[f"precision_{tag}"] = _or_none(self.precision[k])
+            out[f"recall_{tag}"] = _or_none(self.recall[k])
+        out["chamfer_m"] = _or_none(self.chamfer)
         return out
+
+
+def _or_none(value) -> float | None:
+    """``value`` as a float, ``None`` for ``None`` or ``nan`` (JSON null)."""
+    return None if value is None or math.isnan(value) else float(value)
 
 
 def _fscore(p: float, r: float) -> float:
@@ -262,27 +264,17 @@ def shape_scores(
     if len(F) == 0 or len(V) == 0:
         recall = tuple(0.0 if len(T) else math.nan for _ in tolerances)
         return ShapeScores((math.nan,) * n_tol, recall, (math.nan,) * n_tol, math.nan)
-    rng = np.random.default_rng(seed)
-    areas = face_areas(V, F)
-    used = np.unique(F)
-    E = [V[used]]
-    n_est = sample_count(float(areas.sum()), samples_per_m2)
-    if n_est:
-        E.append(sample_triangles(V, F, n_est, rng))
-    E = np.concatenate(E)
-    keep = np.ones(len(E), dtype=bool)
-    if obj.support_height is not None:
-        keep &= E[:, 2] >= obj.support_height + support_band
-    if z_min is not None:
-        keep &= E[:, 2] >= z_min
-    E = E[keep]
+    E = estimate_samples(
+        V,
+        F,
+        np.random.default_rng(seed),
+        samples_per_m2,
+        support_height=obj.support_height,
+        z_min=z_min,
+        band=support_band,
+    )
     d_et = np.abs(np.asarray(obj.signed_distance(E), dtype=float)) if len(E) else None
-    if len(T):
-        target = F if areas.sum() > 0 else used.reshape(-1, 1)
-        sq, _, _ = igl.point_mesh_squared_distance(np.ascontiguousarray(T), V, target)
-        d_te = np.sqrt(sq)
-    else:
-        d_te = None
+    d_te = distance_to_mesh(T, V, F) if len(T) else None
     precision = tuple(
         math.nan if d_et is None else float(np.mean(d_et <= tau)) for tau in tolerances
     )
@@ -324,6 +316,24 @@ class RunCoverage:
     unlearned: np.ndarray
 
 
+def _touched(obj, reach, observations, targets, touch_radius, seed):
+    """The reachable surface and each reachable point's first touch."""
+    surface = reachable(obj, reach, seed=seed)
+    first = first_touch_index(
+        surface.reachable_points, observations, targets, touch_radius
+    )
+    return surface, first
+
+
+def unlearned_points(
+    obj, reach: Reach, observations, targets, *, touch_radius=TOUCH_RADIUS, seed=0
+) -> np.ndarray:
+    """(k, 3) the reachable true points no contact came within
+    ``touch_radius`` of: :class:`RunCoverage`'s ``unlearned`` alone."""
+    surface, first = _touched(obj, reach, observations, targets, touch_radius, seed)
+    return surface.reachable_points[first >= len(np.asarray(targets).reshape(-1))]
+
+
 def score_run(
     obj,
     reach: Reach,
@@ -342,22 +352,16 @@ def score_run(
     ``observations`` / ``targets`` are the GP's data in the order they came;
     ``mesh`` the final learned surface.
     """
-    surface = reachable(obj, reach, seed=seed)
+    surface, first = _touched(obj, reach, observations, targets, touch_radius, seed)
     R = surface.reachable_points
     n = len(np.asarray(targets).reshape(-1))
-    radius = float(touch_radius)
-    first = first_touch_index(R, observations, targets, radius)
     curve = coverage_after(first, counts)
     final = coverage_after(first, [n])[0]
     scores = shape_scores(mesh, obj, R, z_min=z_min, seed=seed)
-
-    def clean(v):
-        return None if v is None or math.isnan(v) else float(v)
-
     summary = {
-        "coverage": clean(final),
-        "reachable_fraction": clean(surface.reachable_fraction),
-        "coverage_touch_radius_m": radius,
+        "coverage": _or_none(final),
+        "reachable_fraction": _or_none(surface.reachable_fraction),
+        "coverage_touch_radius_m": float(touch_radius),
         **scores.as_dict(),
     }
-    return RunCoverage(summary, [clean(v) for v in curve], R[first >= n])
+    return RunCoverage(summary, [_or_none(v) for v in curve], R[first >= n])

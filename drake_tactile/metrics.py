@@ -43,6 +43,8 @@ __all__ = [
     "DEFAULT_SAMPLES_PER_M2",
     "SUPPORT_BAND",
     "SurfaceError",
+    "distance_to_mesh",
+    "estimate_samples",
     "mesh_arrays",
     "sample_count",
     "surface_error",
@@ -108,6 +110,44 @@ def true_area(obj) -> float:
         return float(face_areas(V, F).sum())
 
 
+def estimate_samples(
+    V,
+    F,
+    rng,
+    samples_per_m2: float,
+    *,
+    support_height=None,
+    z_min=None,
+    band=SUPPORT_BAND,
+) -> np.ndarray:
+    """The points an estimated mesh (V, F) is scored at: its used vertices
+    and area-uniform samples on its triangles (drawn from ``rng``), less
+    those within ``band`` above ``support_height`` or below ``z_min``."""
+    used = np.unique(F)
+    points = [V[used]]
+    n = sample_count(float(face_areas(V, F).sum()), samples_per_m2)
+    if n:
+        points.append(sample_triangles(V, F, n, rng))
+    E = np.concatenate(points)
+    keep = np.ones(len(E), dtype=bool)
+    if support_height is not None:
+        keep &= E[:, 2] >= support_height + band
+    if z_min is not None:
+        keep &= E[:, 2] >= z_min
+    return E[keep]
+
+
+def distance_to_mesh(points, V, F) -> np.ndarray:
+    """(m,) distance of ``points`` to the triangle mesh (V, F) (libigl's
+    AABB tree); to its used vertices when every triangle is degenerate."""
+    P = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
+    if not len(P):
+        return np.zeros(0)
+    target = F if face_areas(V, F).sum() > 0 else np.unique(F).reshape(-1, 1)
+    sq, _, _ = igl.point_mesh_squared_distance(P, V, target)
+    return np.sqrt(sq)
+
+
 def surface_error(
     mesh,
     obj,
@@ -132,35 +172,15 @@ def surface_error(
         return SurfaceError.nan()
     rng = np.random.default_rng(seed)
     sh = obj.support_height if ignore_support else None
-
-    # ---- estimate -> truth -------------------------------------------------
-    used = np.unique(F)
-    est_pts = [V[used]]
-    areas = face_areas(V, F)
-    n_est = sample_count(float(areas.sum()), samples_per_m2)
-    if n_est:
-        est_pts.append(sample_triangles(V, F, n_est, rng))
-    E = np.concatenate(est_pts)
-    keep = np.ones(len(E), dtype=bool)
-    if sh is not None:
-        keep &= E[:, 2] >= sh + support_band
-    if z_min is not None:
-        keep &= E[:, 2] >= z_min
-    E = E[keep]
+    E = estimate_samples(
+        V, F, rng, samples_per_m2, support_height=sh, z_min=z_min, band=support_band
+    )
     d_et = np.abs(obj.signed_distance(E)) if len(E) else np.zeros(0)
-
-    # ---- truth -> estimate -------------------------------------------------
     n_true = sample_count(true_area(obj), samples_per_m2)
     T = obj.sample_surface(n_true, rng, include_support=not ignore_support)
     if z_min is not None:
         T = T[T[:, 2] >= z_min]
-    if len(T):
-        # all triangles degenerate: distance to the vertices, as points
-        target = F if areas.sum() > 0 else used.reshape(-1, 1)
-        sq, _, _ = igl.point_mesh_squared_distance(np.ascontiguousarray(T), V, target)
-        d_te = np.sqrt(sq)
-    else:
-        d_te = np.zeros(0)
+    d_te = distance_to_mesh(T, V, F)
 
     e2t = float(d_et.max()) if len(d_et) else float("nan")
     t2e = float(d_te.max()) if len(d_te) else float("nan")

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from drake_tactile.coverage import RunCoverage, reach_of, score_run
+from drake_tactile.coverage import Reach, RunCoverage, reach_of, score_run
 from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.faults import nudge_moves
 from drake_tactile.gpis import GPImplicitSurface
@@ -659,15 +659,19 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     return record
 
 
+def scenario_reach(scenario) -> Reach:
+    """Where the scenario's probe can be (coverage.Reach): its robot's probe
+    radius, its workspace box, height band and range restriction."""
+    return reach_of(scenario, get_robot(scenario.robot.kind).probe_radius(scenario))
+
+
 def score_coverage(scenario, obj, mesh, points, values, counts) -> RunCoverage:
     """Coverage and the shape scores of a run (coverage.score_run) with the
-    scenario's reach and the robot's probe, from the GP's data ``points`` /
-    ``values`` in the order they came, and the coverage after each of
-    ``counts`` observations."""
-    radius = get_robot(scenario.robot.kind).probe_radius(scenario)
+    scenario's reach, from the GP's data ``points`` / ``values`` in the order
+    they came, and the coverage after each of ``counts`` observations."""
     return score_run(
         obj,
-        reach_of(scenario, radius),
+        scenario_reach(scenario),
         mesh,
         np.asarray(points),
         np.asarray(values),

@@ -64,6 +64,7 @@ class ShownRun:
     """What :func:`show` draws, computed from a run folder alone."""
 
     scenario: Scenario
+    obj: object  # the true object (GroundTruthObject), where it was
     mesh: object  # the learned surface (SurfaceMesh) the run's data give
     points: np.ndarray  # the GP's observations
     targets: np.ndarray
@@ -76,7 +77,8 @@ class ShownRun:
 def shown_run(run_dir: str | Path) -> ShownRun:
     """The layers of a finished run (:class:`ShownRun`). Raises
     FileNotFoundError / ValueError for a folder that holds no run."""
-    from drake_tactile.run import score_coverage
+    from drake_tactile.coverage import unlearned_points
+    from drake_tactile.run import scenario_reach
 
     run_dir = Path(run_dir)
     scenario = _scenario(run_dir)
@@ -92,9 +94,11 @@ def shown_run(run_dir: str | Path) -> ShownRun:
     V, F = obj.triangle_mesh()
     lower, upper = obj.bounds
     aside = np.array([1.3 * float(upper[0] - lower[0]) + 0.05, 0.0, 0.0])
-    coverage = score_coverage(scenario, obj, mesh, points, targets, [])
+    unlearned = unlearned_points(
+        obj, scenario_reach(scenario), points, targets, seed=scenario.seed
+    )
     return ShownRun(
-        scenario, mesh, points, targets, V + aside, F, aside, coverage.unlearned + aside
+        scenario, obj, mesh, points, targets, V + aside, F, aside, unlearned + aside
     )
 
 
@@ -119,7 +123,7 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
     scenario, mesh, aside = shown.scenario, shown.mesh, shown.aside
     points, targets = shown.points, shown.targets
     V, F = shown.true_vertices, shown.true_faces
-    lower, upper = scenario_object(scenario).bounds
+    lower, upper = shown.obj.bounds
 
     meshcat = Meshcat(MeshcatParams(host=host))
     meshcat.SetTriangleMesh(
