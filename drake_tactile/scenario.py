@@ -605,12 +605,7 @@ def _finite_vector(values, size: int, what: str) -> None:
 
 def _validate_arm(s: Scenario) -> None:
     """An arm's fields, and its description read (robots/description.py)."""
-    from drake_tactile.robots.description import (
-        DescriptionError,
-        installed_packages,
-        prepare_urdf,
-        resolve_url,
-    )
+    from drake_tactile.robots.description import DescriptionError, prepare_robot
 
     r = s.robot
     for key in ("model", "base_link", "tip_link"):
@@ -632,16 +627,7 @@ def _validate_arm(s: Scenario) -> None:
     _finite_vector(r.base_pose.xyz, 3, "robot.base_pose.xyz")
     _finite_vector(r.base_pose.rpy, 3, "robot.base_pose.rpy")
     try:
-        packages = installed_packages()
-        path = resolve_url(r.model, packages, Path(s.base_dir or "."))
-        prepare_urdf(
-            path,
-            base_link=r.base_link,
-            tip_link=r.tip_link,
-            joints=r.joints,
-            packages=packages,
-            cache_dir=None,
-        )
+        prepare_robot(r, Path(s.base_dir or "."), cache_dir=None)
     except DescriptionError as e:
         raise ScenarioError(str(e)) from None
 

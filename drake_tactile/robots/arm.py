@@ -39,21 +39,11 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import CoulombFriction
-from pydrake.multibody.tree import (
-    JacobianWrtVariable,
-    SpatialInertia,
-    UnitInertia,
-    WeldJoint,
-)
+from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 from pydrake.solvers import Solve
 
-from drake_tactile.robots.common import PointingSpec, Robot, RobotSpec
-from drake_tactile.robots.description import (
-    PreparedArm,
-    installed_packages,
-    prepare_urdf,
-    resolve_url,
-)
+from drake_tactile.robots.common import PointingSpec, Robot, RobotSpec, tip_jacobian
+from drake_tactile.robots.description import PreparedArm, prepare_robot
 
 __all__ = ["BANDWIDTH_HZ", "ROBOT", "ArmHandles", "derived_gains", "tip_mass"]
 
@@ -76,6 +66,8 @@ PROBE_MODULUS = 1e6
 PROBE_DISSIPATION = 5.0
 PROBE_FRICTION = 0.3
 MODEL_NAME = "arm"
+# The (model, notes) whose notes this process has printed.
+_REPORTED: set = set()
 
 
 @dc.dataclass(frozen=True)
@@ -106,18 +98,11 @@ def add_to_plant(plant, scenario) -> ArmHandles:
     from pydrake.multibody.parsing import Parser
 
     r = scenario.robot
-    packages = installed_packages()
-    path = resolve_url(r.model, packages, Path(scenario.base_dir or "."))
-    prepared = prepare_urdf(
-        path,
-        base_link=r.base_link,
-        tip_link=r.tip_link,
-        joints=r.joints,
-        packages=packages,
-        cache_dir=mesh_cache_dir(),
-    )
-    for note in prepared.notes:
-        print(f"robot.model {path.name}: {note}", flush=True)
+    path, prepared = prepare_robot(r, Path(scenario.base_dir or "."), mesh_cache_dir())
+    if (path, prepared.notes) not in _REPORTED:  # once per process, not per build
+        _REPORTED.add((path, prepared.notes))
+        for note in prepared.notes:
+            print(f"robot.model {path.name}: {note}", flush=True)
     parser = Parser(plant, MODEL_NAME)
     (instance,) = parser.AddModelsFromString(prepared.urdf, "urdf")
     base = plant.GetFrameByName(r.base_link, instance)
@@ -251,14 +236,7 @@ def make_spec(plant, scenario, handles: ArmHandles) -> RobotSpec:
     kd = np.zeros(plant.num_velocities())
     kp[velocities], kd[velocities] = derived_gains(m, BANDWIDTH_HZ)
     posture = POSTURE_WEIGHT * m / np.max(m)
-    J = plant.CalcJacobianTranslationalVelocity(
-        context,
-        JacobianWrtVariable.kV,
-        handles.probe_body.body_frame(),
-        np.zeros(3),
-        plant.world_frame(),
-        plant.world_frame(),
-    )
+    J = tip_jacobian(plant, context, handles.probe_body.body_frame(), q0)
     m_tip = tip_mass(M, J)
     omega = 2.0 * np.pi * BANDWIDTH_HZ
     r = scenario.robot

@@ -38,6 +38,7 @@ __all__ = [
     "DescriptionError",
     "PreparedArm",
     "installed_packages",
+    "prepare_robot",
     "prepare_urdf",
     "resolve_url",
 ]
@@ -96,13 +97,6 @@ def resolve_url(url: str, packages: dict[str, Path], base_dir: Path) -> Path:
     return path if path.is_absolute() else base_dir / path
 
 
-def _float_list(text: str | None, n: int, default: float) -> np.ndarray:
-    if not text:
-        return np.full(n, default)
-    values = np.array([float(v) for v in text.split()], dtype=float)
-    return values if len(values) == n else np.full(n, default)
-
-
 def _subtree(links: set[str], joints: list[ET.Element], root: str) -> set[str]:
     children: dict[str, list[str]] = {}
     for joint in joints:
@@ -117,17 +111,13 @@ def _subtree(links: set[str], joints: list[ET.Element], root: str) -> set[str]:
 
 
 def _chain(joints: list[ET.Element], base: str, tip: str) -> list[ET.Element]:
-    """The joints from ``base`` down to ``tip`` (all types), base first."""
+    """The joints from ``base`` down to ``tip`` (all types), base first;
+    ``tip`` must lie in ``base``'s subtree."""
     parent_joint = {j.find("child").get("link"): j for j in joints}
     chain, link = [], tip
     while link != base:
-        joint = parent_joint.get(link)
-        if joint is None:
-            raise DescriptionError(
-                f"robot.tip_link '{tip}' is not downstream of robot.base_link '{base}'"
-            )
-        chain.append(joint)
-        link = joint.find("parent").get("link")
+        chain.append(parent_joint[link])
+        link = chain[-1].find("parent").get("link")
     return chain[::-1]
 
 
@@ -233,6 +223,23 @@ def _visuals(link, collisions, packages, base_dir, cache_dir, counts) -> None:
             continue
         mesh.set("filename", _obj_copy(fallback, cache_dir).resolve().as_uri())
         counts["replaced"] += 1
+
+
+def prepare_robot(robot, base_dir: Path, cache_dir: Path | None):
+    """(the model's path, :func:`prepare_urdf` of it) for a scenario's
+    ``robot`` section (kind "arm"), its model resolved against the installed
+    description packages and ``base_dir``."""
+    packages = installed_packages()
+    path = resolve_url(robot.model, packages, Path(base_dir))
+    prepared = prepare_urdf(
+        path,
+        base_link=robot.base_link,
+        tip_link=robot.tip_link,
+        joints=robot.joints,
+        packages=packages,
+        cache_dir=cache_dir,
+    )
+    return path, prepared
 
 
 def prepare_urdf(
