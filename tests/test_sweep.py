@@ -435,6 +435,12 @@ def test_ray_gives_the_same_summary_as_local_workers(smoke_sweep, tmp_path):
 
 
 # ---- the report ---------------------------------------------------------------
+# Hand-made curves of (travel, value): U falling 10x from 1 m to the end,
+# and a Hausdorff distance ending at 4 cm.
+U_10X = [(0.5, 2.0), (1.2, 1.0), (3.0, 0.1)]
+H_A = [(0.5, 0.30), (1.2, 0.12), (3.0, 0.04)]
+
+
 def _fake_case(
     out,
     case_id,
@@ -508,8 +514,8 @@ def test_report_medians_and_criteria_against_hand_computed_values(tmp_path):
             "a",
             "box / greedy",
             "greedy",
-            u=[(0.5, 2.0), (1.2, 1.0), (3.0, 0.1)],
-            h=[(0.5, 0.30), (1.2, 0.12), (3.0, 0.04)],
+            u=U_10X,
+            h=H_A,
             contact=0.95,
             force=4.4,
             travel=3.0,
@@ -596,8 +602,8 @@ def test_a_case_that_cannot_be_scored_for_coverage_keeps_its_row(tmp_path):
         "a",
         "box / greedy",
         "greedy",
-        u=[(0.5, 2.0), (1.2, 1.0), (3.0, 0.1)],
-        h=[(0.5, 0.30), (1.2, 0.12), (3.0, 0.04)],
+        u=U_10X,
+        h=H_A,
         contact=0.95,
         force=3.0,
         travel=3.0,
@@ -614,9 +620,9 @@ def _compared_pair(tmp_path):
     """Two hand-made sweeps of cases a, b, c (and d only in the second):
     the second lowers the forces, keeps contact in b, loses U's fall in c
     and the commanded torques fall under the effort limits."""
-    u_10x = [(0.5, 2.0), (1.2, 1.0), (3.0, 0.1)]
+    u_10x = U_10X
     u_4x = [(0.6, 2.0), (1.0, 0.8), (3.1, 0.2)]
-    h = [(0.5, 0.30), (1.2, 0.12), (3.0, 0.04)]
+    h = H_A
     before_specs = {
         "a": dict(u=u_10x, h=h, contact=0.95, force=4.4, effort=1.2),
         "b": dict(u=u_4x, h=h[:2] + [(3.1, 0.06)], contact=0.85, force=3.1, effort=0.5),
