@@ -18,9 +18,10 @@ counterbalance); nothing here knows which robot it is.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_tactile.contact_settings import multibody_plant_config, set_probe_contact
 from drake_tactile.robots.registry import get_robot
 from drake_tactile.scenario import Scenario, scenario_object
 from drake_tactile.scene import add_scene
@@ -89,13 +90,19 @@ def add_robot_in_scene(builder, scenario, *, scene_dir=None):
     exploration systems (``benchmarks/closed_loop.py``'s baselines).
     """
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=scenario.time_step), builder
+        multibody_plant_config(scenario.time_step, scenario.plant), builder
     )
-    add_scene(plant, scenario_object(scenario), scene_dir)
+    add_scene(
+        plant,
+        scenario_object(scenario),
+        scene_dir,
+        contact_triangles=scenario.plant.object_contact_triangles,
+    )
     robot = get_robot(scenario.robot.kind)
     handles = robot.add_to_plant(plant, scenario)
     plant.Finalize()
     spec = robot.make_spec(plant, scenario, handles)
+    set_probe_contact(plant, scene_graph, spec.tip_body, scenario.plant)
     plant.SetDefaultPositions(spec.q_nominal)
     return plant, scene_graph, robot, spec, handles
 

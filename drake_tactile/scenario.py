@@ -431,6 +431,31 @@ class ViewerConfig:
 
 
 @dc.dataclass
+class PlantConfig:
+    """How Drake simulates contact: the contact fields of Drake's
+    ``MultibodyPlantConfig`` and the probe's and the object's contact
+    geometry. The defaults are Drake 1.51's own and the shipped models'
+    values, so a scenario without a ``plant:`` section runs as before.
+    docs/performance.md "The plant's step" measures the choices."""
+
+    # Drake's discrete contact solver: lagged, similar, sap or tamsi.
+    discrete_contact_approximation: str = "lagged"
+    # Hydroelastic contact surfaces as polygons or triangles.
+    contact_surface_representation: str = "polygon"
+    # hydroelastic_with_fallback, hydroelastic (every pair hydroelastic; the
+    # probe is compliant, the object and the table rigid) or point.
+    contact_model: str = "hydroelastic_with_fallback"
+    # Edge length of the probe's tetrahedral mesh [m]; None: the robot
+    # model's (1 cm on the cylinder robot and the PR2, radius / 3 on an arm).
+    probe_resolution_hint: float | None = None
+    # Hydroelastic modulus of the probe [Pa]; None: the model's (1e6).
+    probe_modulus: float | None = None
+    # The object's contact mesh decimated to at most this many triangles
+    # (Meshcat and the metrics keep the full mesh); None: the full mesh.
+    object_contact_triangles: int | None = None
+
+
+@dc.dataclass
 class Scenario:
     """Everything one exploration run needs."""
 
@@ -451,6 +476,7 @@ class Scenario:
     faults: FaultConfig = dc.field(default_factory=FaultConfig)
     stop: StopConfig = dc.field(default_factory=StopConfig)
     viewer: ViewerConfig = dc.field(default_factory=ViewerConfig)
+    plant: PlantConfig = dc.field(default_factory=PlantConfig)
     # Directory relative paths in the scenario are resolved against.
     base_dir: str = ""
 
@@ -465,6 +491,12 @@ _SENSOR_MODES = ("contact_point", "wrist_force")
 _COMPLIANCE_MODES = ("joint", "cartesian")
 _MEASURED_NORMAL_SOURCES = ("force", "contact_point")
 _IMPLICIT_DAMPING_JOINTS = ("all", "wrist")
+# The values Drake's MultibodyPlantConfig accepts for the plant: section.
+PLANT_CHOICES = {
+    "discrete_contact_approximation": ("lagged", "similar", "sap", "tamsi"),
+    "contact_surface_representation": ("polygon", "triangle"),
+    "contact_model": ("hydroelastic_with_fallback", "hydroelastic", "point"),
+}
 
 
 def scenario_names() -> list[str]:
@@ -697,6 +729,7 @@ def validate_scenario(s: Scenario) -> None:
     _nonnegative(s.sensor.contact_confirm_time, "sensor.contact_confirm_time")
     _nonnegative(s.sensor.hold_missing_time, "sensor.hold_missing_time")
     _validate_faults(s.faults)
+    _validate_plant(s.plant)
     for key in ("camera_position", "camera_target"):
         value = getattr(s.viewer, key)
         if value is not None:
@@ -749,6 +782,25 @@ def validate_scenario(s: Scenario) -> None:
             _finite_vector(n, 3, "strategy.desired_normals entry")
             _check(math.hypot(*n) > 0, "a desired normal must be nonzero")
     _validate_object(s)
+
+
+def _validate_plant(p: PlantConfig) -> None:
+    """The plant: section: Drake's names, sizes > 0, a triangle count >= 4."""
+    for key, choices in PLANT_CHOICES.items():
+        value = getattr(p, key)
+        _check(
+            value in choices,
+            f"unknown plant.{key} {value!r}; use one of {', '.join(choices)}",
+        )
+    for key in ("probe_resolution_hint", "probe_modulus"):
+        value = getattr(p, key)
+        if value is not None:
+            _positive(value, f"plant.{key}")
+    n = p.object_contact_triangles
+    _check(
+        n is None or (isinstance(n, int) and not isinstance(n, bool) and n >= 4),
+        f"plant.object_contact_triangles must be an integer >= 4, got {n}",
+    )
 
 
 def _validate_faults(f: FaultConfig) -> None:

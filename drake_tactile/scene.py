@@ -12,6 +12,10 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import igl
+import numpy as np
+
+from drake_tactile.geometry import write_obj
 from drake_tactile.objects import GroundTruthObject
 from drake_tactile.robots.common import make_parser
 
@@ -24,7 +28,7 @@ _CONTACT = """
         </drake:proximity_properties>"""
 
 
-def _object_sdf(mesh_file: str, rgba: str) -> str:
+def _object_sdf(mesh_file: str, rgba: str, contact_file: str | None = None) -> str:
     return f"""<?xml version="1.0"?>
 <sdf version="1.9" xmlns:drake="http://drake.mit.edu">
   <model name="object">
@@ -34,7 +38,8 @@ def _object_sdf(mesh_file: str, rgba: str) -> str:
         <material><diffuse>{rgba}</diffuse></material>
       </visual>
       <collision name="collision">
-        <geometry><mesh><uri>{mesh_file}</uri></mesh></geometry>{_CONTACT}
+        <geometry><mesh><uri>{contact_file or mesh_file}</uri></mesh></geometry>
+        {_CONTACT}
       </collision>
     </link>
     <joint name="weld" type="fixed"><parent>world</parent><child>object</child></joint>
@@ -66,16 +71,50 @@ def _support_sdf(height: float, centre_xy, half_extent: float) -> str:
 """
 
 
-def add_scene(plant, obj: GroundTruthObject, directory: str | Path | None = None):
+def decimated_mesh(V: np.ndarray, F: np.ndarray, max_triangles: int):
+    """``(V, F)`` reduced to at most ``max_triangles`` triangles by libigl's
+    quadric-error edge collapse (``igl.qslim``; a closed mesh stays
+    closed); returned unchanged when it has no more than that already."""
+    if len(F) <= max_triangles:
+        return V, F
+    U, G, _, _ = igl.qslim(
+        np.asfortranarray(V, dtype=float),
+        np.asfortranarray(F, dtype=np.int32),
+        int(max_triangles),
+    )
+    if len(G) == 0:
+        raise ValueError(
+            f"plant.object_contact_triangles {max_triangles}: libigl could not "
+            f"decimate the object's {len(F)}-triangle mesh"
+        )
+    return U, G
+
+
+def add_scene(
+    plant,
+    obj: GroundTruthObject,
+    directory: str | Path | None = None,
+    *,
+    contact_triangles: int | None = None,
+):
     """Adds the object (and a support plane if it stands on one) to the plant.
 
-    Returns the directory the generated files were written to.
+    ``contact_triangles`` (the scenario's ``plant.object_contact_triangles``)
+    gives the object a decimated mesh for contact while its visual keeps the
+    full one. Returns the directory the generated files were written to.
     """
     directory = Path(directory or tempfile.mkdtemp(prefix="drake_tactile_scene_"))
     directory.mkdir(parents=True, exist_ok=True)
     mesh_path = obj.write_mesh(directory / "object.obj")
+    contact_file = None
+    if contact_triangles is not None:
+        V, F = decimated_mesh(*obj.triangle_mesh(), contact_triangles)
+        contact_file = "object_contact.obj"
+        write_obj(directory / contact_file, V, F, header="drake-tactile contact mesh")
     sdf_path = directory / "object.sdf"
-    sdf_path.write_text(_object_sdf(Path(mesh_path).name, "0.75 0.75 0.8 1"))
+    sdf_path.write_text(
+        _object_sdf(Path(mesh_path).name, "0.75 0.75 0.8 1", contact_file)
+    )
     parser = make_parser(plant)
     parser.AddModels(str(sdf_path))
     if obj.support_height is not None:

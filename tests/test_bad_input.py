@@ -96,6 +96,8 @@ def test_malformed_yaml_file_is_one_line_and_status_2(tmp_path):
         ("faults.push_duration=0", "faults.push_duration must be a positive"),
         ("faults.nudge_offset=[0.02, 0.0]", "faults.nudge_offset"),
         ("sensor.hold_missing_time=-0.01", "sensor.hold_missing_time must be a"),
+        ("plant.contact_model=soft", "unknown plant.contact_model 'soft'"),
+        ("plant.object_contact_triangles=0.5", "object_contact_triangles"),
     ],
 )
 def test_bad_values_are_refused_before_any_output(
