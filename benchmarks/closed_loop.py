@@ -2,7 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/closed_loop.py \\
         [--scenario box_greedy pr2_bowl_greedy panda_box_greedy]
-        [--sim-time 20 | --whole]
+        [--sim-time 20 | --whole] [--set plant.KEY=VALUE ... [--shipped-too]]
 
 Measured: the full exploration diagram of a scenario (sensor, 5 Hz GP,
 strategy, 100 Hz IK, 1 kHz Python PD + limit force), over its first
@@ -23,7 +23,10 @@ Baselines, the same plant and scene with no exploration system in the loop:
   the bowl (no contact at all); an arm (robot.kind "arm") held at its start
   posture by its gravity torques. The older baseline, kept for comparison.
 
-Prints each diagram's wall time and real-time factor and, as its last line,
+Prints the plant settings each scenario ran with (its ``plant:`` section,
+changed with ``--set``; ``--shipped-too`` also times the loop as shipped
+and prints the speed-up of the settings over it), each diagram's wall time
+and real-time factor and, as its last line,
 the loop's cost over each baseline. Machines here are noisy: compare ratios.
 
 ``--breakdown`` runs the loop once more with a timer around every Python
@@ -71,7 +74,10 @@ from drake_tactile.diagram import (  # noqa: E402
     add_robot_in_scene,
     build_exploration_diagram,
 )
-from drake_tactile.scenario import load_scenario  # noqa: E402
+from drake_tactile.scenario import (  # noqa: E402
+    load_scenario,
+    override_scenario,
+)
 
 #: The issue's real-time factor targets, per robot.
 TARGET_REALTIME_FACTOR = {"box": 2.0, "pr2": 1.5}
@@ -301,13 +307,45 @@ def print_breakdown(scenario, end: float, replay_wall: float, label: str) -> Non
     )
 
 
+def plant_settings(scenario) -> str:
+    """The plant's contact settings a run uses, as one line: the
+    scenario's ``plant:`` section with the model's values where it gives
+    none."""
+    p = scenario.plant
+    hint = p.probe_resolution_hint
+    modulus = p.probe_modulus
+    triangles = p.object_contact_triangles
+    return (
+        f"time step {1e3 * scenario.time_step:g} ms, "
+        f"{p.discrete_contact_approximation} solver, {p.contact_model}, "
+        f"{p.contact_surface_representation} surfaces; probe resolution "
+        + ("the model's" if hint is None else f"{hint:g} m")
+        + ", modulus "
+        + ("the model's" if modulus is None else f"{modulus:g} Pa")
+        + "; object contact mesh "
+        + ("full" if triangles is None else f"<= {triangles} triangles")
+    )
+
+
 def measure(
-    scenario_name: str, whole: bool, sim_time: float, breakdown: bool = False
+    scenario_name: str,
+    whole: bool,
+    sim_time: float,
+    breakdown: bool = False,
+    assignments=(),
+    shipped_too: bool = False,
 ) -> tuple[float, float]:
     """Runs one scenario's loop and its baselines and prints their times;
-    returns the loop's cost over the replay and over the constant inputs."""
-    scenario = load_scenario(scenario_name)
+    returns the loop's cost over the replay and over the constant inputs.
+
+    ``assignments`` (``KEY=VALUE``, as ``drake-tactile explore --set``)
+    change the scenario, e.g. its ``plant:`` section; with ``shipped_too``
+    the loop also runs as shipped, over the same span, and the speed-up
+    over it is printed."""
+    shipped = load_scenario(scenario_name)
+    scenario = override_scenario(shipped, list(assignments))
     end = whole_run_time(scenario) if whole else sim_time
+    print(f"{scenario_name} plant: {plant_settings(scenario)}")
 
     loop_wall, loop_final = _timed(build_exploration_diagram(scenario), end)
     times, values, recorded_final = recorded_actuation(scenario, end)
@@ -332,6 +370,16 @@ def measure(
         "  the replay retraced the loop: "
         + ("final state equal to the bit" if retraced else f"NO (max |dx| {gap:.3g})")
     )
+    if shipped_too:
+        shipped_wall, _ = _timed(build_exploration_diagram(shipped), end)
+        print(
+            f"  {'full exploration loop as shipped':<44}{shipped_wall:>10.2f}"
+            f"{end / shipped_wall:>18.2f}"
+        )
+        print(
+            f"  the settings run the loop {shipped_wall / loop_wall:.2f}x as fast "
+            f"as shipped ({plant_settings(shipped)})"
+        )
     if breakdown:
         print_breakdown(scenario, end, replay_wall, _label(scenario_name, scenario))
     return loop_wall / replay_wall, loop_wall / constant_wall
@@ -366,11 +414,27 @@ def main() -> None:
         action="store_true",
         help="one more loop run, with each Python callback timed (module docstring)",
     )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change every scenario as explore --set does, e.g. "
+        "plant.discrete_contact_approximation=similar",
+    )
+    parser.add_argument(
+        "--shipped-too",
+        action="store_true",
+        help="with --set: also time the loop as shipped, the same span, and "
+        "print the speed-up over it",
+    )
     args = parser.parse_args()
     ratios = {}
     for name in args.scenario:
         label = _label(name, load_scenario(name))
-        ratios[label] = measure(name, args.whole, args.sim_time, args.breakdown)
+        ratios[label] = measure(
+            name, args.whole, args.sim_time, args.breakdown, args.set, args.shipped_too
+        )
     replay = "  ".join(f"{k} {r:.2f}x" for k, (r, _) in ratios.items())
     constant = "  ".join(f"{k} {c:.2f}x" for k, (_, c) in ratios.items())
     print(f"loop/plant: {replay}  (constant inputs: {constant})")

@@ -128,3 +128,47 @@ def test_closed_loop_breakdown_times_each_callback_once_per_step():
     assert all(s >= 0.0 for s in seconds) and 0.0 < sum(seconds) < wall
     assert JointPdLimitForceController._calc_actuation is original
     assert bench.timer_overhead() > 0.0
+
+
+def test_closed_loop_reports_and_changes_the_plant_settings():
+    """``--set plant.*`` reaches the plant the loop runs on (the line of
+    settings says so, and the settings change the run: the probe with a
+    stiffer modulus ends elsewhere than the shipped one), and
+    ``--shipped-too`` times the shipped loop beside it."""
+    bench = _load("closed_loop")
+    scenario = bench.override_scenario(
+        bench.load_scenario("box_greedy"), ["plant.probe_modulus=4e6"]
+    )
+    assert bench.plant_settings(scenario).endswith(
+        "probe resolution the model's, modulus 4e+06 Pa; object contact mesh full"
+    )
+    _, stiff = bench._timed(bench.build_exploration_diagram(scenario), 4.0)
+    _, shipped = bench._timed(
+        bench.build_exploration_diagram(bench.load_scenario("box_greedy")), 4.0
+    )
+    assert not np.array_equal(stiff, shipped)
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "closed_loop.py"
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(path),
+            "--scenario",
+            "box_greedy",
+            "--sim-time",
+            "0.5",
+            "--set",
+            "plant.discrete_contact_approximation=similar",
+            "--shipped-too",
+        ],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, OPENBLAS_NUM_THREADS="1"),
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "box_greedy plant: time step 1 ms, similar solver" in result.stdout
+    assert re.search(
+        r"the settings run the loop [\d.]+x as fast as shipped \(time "
+        r"step 1 ms, lagged solver",
+        result.stdout,
+    ), result.stdout
