@@ -112,7 +112,7 @@ class RobotConfig:
     # PR2 only: base_footprint position in world [m] and yaw [rad].
     base_position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     base_yaw: float = 0.0
-    # Arm only: its description, a .urdf path (relative to the scenario) or
+    # Arm only: its description, a .urdf or .sdf path (relative to the scenario) or
     # a package:// URL (example-robot-data's, once installed).
     model: str | None = None
     # Arm only: the link welded to the world at base_pose, and the link the

@@ -1,6 +1,7 @@
-"""Any arm from its URDF (robot.kind "arm"): the description loader on a
-file written here and on real descriptions, the derived gains in closed
-loop, a Panda exploring a case no scenario ships, and bad input."""
+"""Any arm from its URDF or SDFormat file (robot.kind "arm"): the
+description loader on files written here and on real descriptions, the
+derived gains in closed loop, a Panda exploring a case no scenario ships,
+and bad input."""
 
 import math
 import subprocess
@@ -17,11 +18,12 @@ from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from drake_tactile.diagram import build_exploration_diagram
 from drake_tactile.robots.arm import derived_gains
 from drake_tactile.robots.description import (
     DescriptionError,
     installed_packages,
-    prepare_urdf,
+    prepare_description,
     resolve_url,
 )
 from drake_tactile.run import run
@@ -83,7 +85,7 @@ def test_a_small_urdf_is_prepared_as_described(tmp_path):
     finger welded, the STL shown as an OBJ, the inertia fixed (each said in
     one line); Drake then parses a 3-DoF arm with valid inertias."""
     path = _small_model(tmp_path)
-    prepared = prepare_urdf(
+    prepared = prepare_description(
         path, base_link="base", tip_link="link3", packages={}, cache_dir=tmp_path / "c"
     )
     assert prepared.chain == ("j1", "j2", "j3")
@@ -95,7 +97,7 @@ def test_a_small_urdf_is_prepared_as_described(tmp_path):
     assert "dropped the robot's 1 collision geometries" in notes
     assert len(list((tmp_path / "c").glob("*.obj"))) == 1
     plant = MultibodyPlant(1e-3)
-    (instance,) = Parser(plant).AddModelsFromString(prepared.urdf, "urdf")
+    (instance,) = Parser(plant).AddModelsFromString(prepared.text, prepared.format)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
     plant.Finalize()
     assert plant.num_positions() == 3 and plant.num_actuators() == 0
@@ -108,6 +110,152 @@ def test_a_small_urdf_is_prepared_as_described(tmp_path):
     )
     assert moments[0] + moments[1] == pytest.approx(moments[2], rel=1e-6)
     assert moments[2] == pytest.approx(0.01)
+
+
+# SMALL_URDF in SDFormat: the same links, joints, limits and inertias, with
+# a joint to the world, a Gazebo plugin and a free base's pose.
+SMALL_SDF = """<?xml version="1.0"?>
+<sdf version="1.9">
+  <model name="small">
+    <plugin name="gazebo_ros_control" filename="libgazebo_ros_control.so"/>
+    <joint name="to_world" type="fixed"><parent>world</parent><child>base</child>
+    </joint>
+    <link name="base"><inertial><mass>2</mass><inertia><ixx>0.01</ixx>
+      <iyy>0.01</iyy><izz>0.01</izz></inertia></inertial></link>
+    <link name="link1">
+      <visual name="v"><geometry><mesh><uri>link1.stl</uri></mesh></geometry>
+      </visual>
+      <collision name="c"><geometry><mesh><uri>link1.stl</uri></mesh></geometry>
+      </collision>
+      <inertial><mass>1</mass><inertia><ixx>0.01</ixx><iyy>0.01</iyy>
+      <izz>0.01</izz></inertia></inertial></link>
+    <link name="link2"><pose>0 0 0.3 0 0 0</pose><inertial><mass>1</mass>
+      <inertia><ixx>0.001</ixx><iyy>0.001</iyy><izz>0.01</izz></inertia>
+      </inertial></link>
+    <link name="link3"><pose>0 0 0.6 0 0 0</pose><inertial><mass>0.5</mass>
+      <inertia><ixx>0.002</ixx><iyy>0.002</iyy><izz>0.002</izz></inertia>
+      </inertial></link>
+    <link name="finger"><pose>0 0 0.6 0 0 0</pose><inertial><mass>0.1</mass>
+      <inertia><ixx>1e-4</ixx><iyy>1e-4</iyy><izz>1e-4</izz></inertia>
+      </inertial></link>
+    <joint name="j1" type="revolute"><parent>base</parent><child>link1</child>
+      <axis><xyz>0 0 1</xyz><limit><lower>-2</lower><upper>2</upper>
+      <effort>40</effort><velocity>2</velocity></limit></axis></joint>
+    <joint name="j2" type="revolute"><parent>link1</parent><child>link2</child>
+      <axis><xyz>0 1 0</xyz><limit><lower>-1.5</lower><upper>1.5</upper>
+      <effort>30</effort><velocity>2</velocity></limit></axis></joint>
+    <joint name="j3" type="revolute"><parent>link2</parent><child>link3</child>
+      <axis><xyz>0 1 0</xyz><limit><lower>-2.5</lower><upper>2.5</upper>
+      <effort>10</effort><velocity>2</velocity></limit></axis></joint>
+    <joint name="finger_joint" type="prismatic"><parent>link3</parent>
+      <child>finger</child><axis><xyz>1 0 0</xyz><limit><lower>0</lower>
+      <upper>0.04</upper><effort>20</effort></limit></axis></joint>
+  </model>
+</sdf>
+"""
+
+
+def _parsed(prepared, base="base"):
+    plant = MultibodyPlant(1e-3)
+    (instance,) = Parser(plant).AddModelsFromString(prepared.text, prepared.format)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(base, instance))
+    plant.Finalize()
+    return plant
+
+
+def test_an_sdformat_arm_is_prepared_as_its_urdf_twin(tmp_path):
+    """SMALL_SDF prepared: the same chain, effort limits, welded finger,
+    converted STL and fixed inertia as SMALL_URDF, the joint to the world
+    and the plugin dropped, and no actuator from Drake's SDFormat parser
+    (which adds one for every joint with an effort limit). Parsed, the two
+    are one robot: the same link poses and mass matrix at random joint
+    angles."""
+    urdf = prepare_description(
+        _small_model(tmp_path),
+        base_link="base",
+        tip_link="link3",
+        packages={},
+        cache_dir=tmp_path / "c",
+    )
+    sdf_path = tmp_path / "small.sdf"
+    sdf_path.write_text(SMALL_SDF)
+    sdf = prepare_description(
+        sdf_path,
+        base_link="base",
+        tip_link="link3",
+        packages={},
+        cache_dir=tmp_path / "c",
+    )
+    assert sdf.format == "sdf" and urdf.format == "urdf"
+    assert sdf.chain == urdf.chain == ("j1", "j2", "j3")
+    assert sdf.effort_limits == urdf.effort_limits
+    notes = "\n".join(sdf.notes)
+    assert "dropped the joint 'to_world' to the world" in notes
+    assert "welded 1 joint(s) off the chain at zero: finger_joint" in notes
+    assert "1 STL converted to OBJ" in notes
+    assert "link 'link2': principal moments [0.001, 0.001, 0.01] broke" in notes
+    assert "plugin" not in sdf.text
+    plants = [_parsed(urdf), _parsed(sdf)]
+    assert [p.num_positions() for p in plants] == [3, 3]
+    assert [p.num_actuators() for p in plants] == [0, 0]
+    contexts = [p.CreateDefaultContext() for p in plants]
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.uniform(-1.4, 1.4, 3)
+        for plant, context in zip(plants, contexts, strict=True):
+            plant.SetPositions(context, q)
+        for link in ("link1", "link2", "link3", "finger"):
+            X = [
+                p.EvalBodyPoseInWorld(c, p.GetBodyByName(link)).GetAsMatrix4()
+                for p, c in zip(plants, contexts, strict=True)
+            ]
+            np.testing.assert_allclose(X[0], X[1], atol=1e-12, err_msg=link)
+        M = [p.CalcMassMatrix(c) for p, c in zip(plants, contexts, strict=True)]
+        np.testing.assert_allclose(M[0], M[1], rtol=1e-9, atol=1e-12)
+
+
+def test_an_sdformat_arm_runs_in_the_exploration_loop(tmp_path):
+    """The SDFormat arm in the Panda scenario's loop, started with the
+    probe pointing ahead (+x, towards the box): in a real Simulator the
+    controller drives the probe ahead along the approach direction at
+    about the push speed, and the welded finger stays welded."""
+    _small_model(tmp_path)
+    (tmp_path / "small.sdf").write_text(SMALL_SDF)
+    scenario = override_scenario(
+        load_scenario("panda_box_greedy"),
+        [
+            f"robot.model={tmp_path / 'small.sdf'}",
+            "robot.base_link=base",
+            "robot.tip_link=link3",
+            "robot.probe.offset=[0, 0, 0.1]",
+            "robot.initial_tip_position=[0.27, 0.0, 0.55]",
+            "robot.tip_pointing=[1, 0, 0.07]",
+            "robot.max_tip_height=0.7",
+        ],
+    )
+    diagram = build_exploration_diagram(scenario)
+    simulator = Simulator(diagram)
+    plant = diagram.GetSubsystemByName("plant")
+    context = plant.GetMyContextFromRoot(simulator.get_context())
+    probe = plant.GetBodyByName("probe")
+    start = plant.EvalBodyPoseInWorld(context, probe).translation()
+    np.testing.assert_allclose(start, [0.27, 0.0, 0.55], atol=1e-3)
+    simulator.AdvanceTo(1.0)
+    moved = plant.EvalBodyPoseInWorld(context, probe).translation() - start
+    travel = diagram.GetOutputPort("travel").Eval(simulator.get_context())[0]
+    speed = scenario.controller.push_speed
+    assert 0.3 * speed < travel < 1.5 * speed
+    assert moved[0] > 0.5 * travel and abs(moved[1]) < 1e-6
+    assert plant.num_positions() == 3
+
+
+def test_an_sdformat_chain_joint_without_an_effort_limit_is_refused(tmp_path):
+    path = tmp_path / "small.sdf"
+    path.write_text(SMALL_SDF.replace("<effort>10</effort>", ""))
+    with pytest.raises(DescriptionError, match=r"joint 'j3' states no effort limit"):
+        prepare_description(
+            path, base_link="base", tip_link="link3", packages={}, cache_dir=None
+        )
 
 
 @pytest.mark.parametrize(
@@ -124,7 +272,7 @@ def test_a_description_that_cannot_be_used_is_refused_naming_it(
     path = _small_model(tmp_path, SMALL_URDF.replace(*change))
     base = "nowhere" if change == ("", "") else "base"
     with pytest.raises(DescriptionError, match=field.replace("(", r"\(")):
-        prepare_urdf(
+        prepare_description(
             path, base_link=base, tip_link="link3", packages={}, cache_dir=None
         )
 
@@ -132,11 +280,11 @@ def test_a_description_that_cannot_be_used_is_refused_naming_it(
 def test_a_short_chain_and_a_tip_off_the_chain_are_refused(tmp_path):
     path = _small_model(tmp_path)
     with pytest.raises(DescriptionError, match="has 2 movable joint"):
-        prepare_urdf(
+        prepare_description(
             path, base_link="base", tip_link="link2", packages={}, cache_dir=None
         )
     with pytest.raises(DescriptionError, match="not downstream of robot.base_link"):
-        prepare_urdf(
+        prepare_description(
             path, base_link="link2", tip_link="link1", packages={}, cache_dir=None
         )
 
@@ -179,12 +327,12 @@ def test_real_descriptions_load_with_the_chain_and_limits_of_the_file(
     tmp_path, url, base, tip, chain, first_limits
 ):
     path = resolve_url(f"package://example-robot-data/robots/{url}", PACKAGES, tmp_path)
-    prepared = prepare_urdf(
+    prepared = prepare_description(
         path, base_link=base, tip_link=tip, packages=PACKAGES, cache_dir=tmp_path
     )
     assert list(prepared.chain) == chain
     plant = MultibodyPlant(1e-3)
-    (instance,) = Parser(plant).AddModelsFromString(prepared.urdf, "urdf")
+    (instance,) = Parser(plant).AddModelsFromString(prepared.text, prepared.format)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(base, instance))
     plant.Finalize()
     assert plant.num_positions() == len(chain)

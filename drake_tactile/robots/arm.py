@@ -1,5 +1,6 @@
-"""Any arm from its URDF (``robot.kind: arm``): the description made ready
-(:mod:`drake_tactile.robots.description`), a probe sphere welded to
+"""Any arm from its URDF or SDFormat file (``robot.kind: arm``): the
+description made ready (:mod:`drake_tactile.robots.description`), a probe
+sphere welded to
 ``tip_link``, and everything else derived from the model.
 
 - **Chain and limits**: the movable joints from ``base_link`` to
@@ -104,7 +105,7 @@ def add_to_plant(plant, scenario) -> ArmHandles:
         for note in prepared.notes:
             print(f"robot.model {path.name}: {note}", flush=True)
     parser = Parser(plant, MODEL_NAME)
-    (instance,) = parser.AddModelsFromString(prepared.urdf, "urdf")
+    (instance,) = parser.AddModelsFromString(prepared.text, prepared.format)
     base = plant.GetFrameByName(r.base_link, instance)
     X_WB = RigidTransform(RollPitchYaw(r.base_pose.rpy), r.base_pose.xyz)
     plant.WeldFrames(plant.world_frame(), base, X_WB)
