@@ -112,8 +112,10 @@ class RobotConfig:
     # PR2 only: base_footprint position in world [m] and yaw [rad].
     base_position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     base_yaw: float = 0.0
-    # Arm only: its description, a .urdf or .sdf path (relative to the scenario) or
-    # a package:// URL (example-robot-data's, once installed).
+    # Arm: its description, a .urdf or .sdf path (relative to the scenario)
+    # or a package:// URL (example-robot-data's, once installed). PR2: None
+    # for our model (models/pr2/pr2.sdf) or the PR2's own pr2.urdf
+    # (package://example-robot-data/robots/pr2_description/urdf/pr2.urdf).
     model: str | None = None
     # Arm only: the link welded to the world at base_pose, and the link the
     # probe is welded to.
@@ -664,6 +666,25 @@ def _validate_arm(s: Scenario) -> None:
         raise ScenarioError(str(e)) from None
 
 
+def _validate_pr2_description(s: Scenario) -> None:
+    """The PR2 description robot.model names: the PR2's joints and links."""
+    from drake_tactile.robots.description import (
+        DescriptionError,
+        installed_packages,
+        resolve_url,
+    )
+    from drake_tactile.robots.pr2 import prepare_pr2_description
+
+    try:
+        path = resolve_url(s.robot.model, installed_packages(), Path(s.base_dir or "."))
+        prepare_pr2_description(path)
+    except DescriptionError as e:
+        text = str(e)
+        if not text.startswith("robot.model"):  # a PR2 link or joint missing
+            text = f"robot.model {Path(s.robot.model).name} is no PR2 description: {e}"
+        raise ScenarioError(text) from None
+
+
 def validate_scenario(s: Scenario) -> None:
     """Raises ScenarioError when a value is out of its meaningful range."""
     _check(s.robot.kind in _ROBOTS, f"unknown robot '{s.robot.kind}'; use {_ROBOTS}")
@@ -691,6 +712,8 @@ def validate_scenario(s: Scenario) -> None:
     )
     if s.robot.kind == "arm":
         _validate_arm(s)
+    if s.robot.kind == "pr2" and s.robot.model is not None:
+        _validate_pr2_description(s)
     _finite_vector(s.robot.initial_tip_position, 3, "robot.initial_tip_position")
     _finite_vector(s.robot.approach_direction, 3, "robot.approach_direction")
     _check(

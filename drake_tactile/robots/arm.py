@@ -27,7 +27,6 @@ sphere welded to
 from __future__ import annotations
 
 import dataclasses as dc
-import os
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +43,11 @@ from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 from pydrake.solvers import Solve
 
 from drake_tactile.robots.common import PointingSpec, Robot, RobotSpec, tip_jacobian
-from drake_tactile.robots.description import PreparedArm, prepare_robot
+from drake_tactile.robots.description import (
+    PreparedArm,
+    mesh_cache_dir,
+    prepare_robot,
+)
 
 __all__ = ["BANDWIDTH_HZ", "ROBOT", "ArmHandles", "derived_gains", "tip_mass"]
 
@@ -79,12 +82,6 @@ class ArmHandles:
     prepared: PreparedArm
     probe_body: object
     tool_axis: np.ndarray  # the probe's axis in the tip link's frame
-
-
-def mesh_cache_dir() -> Path:
-    """Where converted visual meshes are kept between runs."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "drake_tactile" / "meshes"
 
 
 def _tool_axis(offset) -> np.ndarray:

@@ -36,6 +36,7 @@ from __future__ import annotations
 import dataclasses as dc
 import hashlib
 import importlib.metadata
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -45,6 +46,7 @@ __all__ = [
     "DescriptionError",
     "PreparedArm",
     "installed_packages",
+    "mesh_cache_dir",
     "prepare_description",
     "prepare_robot",
     "resolve_url",
@@ -71,6 +73,12 @@ class PreparedArm:
     effort_limits: tuple[float, ...]
     # One line for each change made to the file.
     notes: tuple[str, ...]
+
+
+def mesh_cache_dir() -> Path:
+    """Where converted visual meshes are kept between runs."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "drake_tactile" / "meshes"
 
 
 def installed_packages() -> dict[str, Path]:
@@ -172,8 +180,9 @@ class _Urdf:
         """Drops what Drake ignores with a warning each (ROS controller
         settings, Gazebo tags) and the transmissions."""
         for joint in model.findall("joint"):
-            for node in joint.findall("safety_controller"):
-                joint.remove(node)
+            for tag in ("safety_controller", "calibration"):
+                for node in joint.findall(tag):
+                    joint.remove(node)
         for node in model.findall("gazebo"):
             model.remove(node)
         transmissions = model.findall("transmission")
@@ -450,14 +459,18 @@ def prepare_description(
     joints: list[str] | None = None,
     packages: dict[str, Path],
     cache_dir: Path | None,
+    keep_movable: tuple[str, ...] = (),
 ) -> PreparedArm:
     """Reads the URDF or SDFormat file at ``path`` and prepares it (the
     module docstring).
 
     ``joints`` (optional) names the controlled joints; by default every
     movable joint of the chain. With ``cache_dir`` None the visual meshes
-    are left as they are (a check of the description only). Raises
-    DescriptionError with one line naming the scenario field at fault.
+    are left as they are (a check of the description only).
+    ``keep_movable`` names joints off the chain that stay movable, for a
+    robot module that holds or welds them itself (the PR2's torso, head and
+    left arm). Raises DescriptionError with one line naming the scenario
+    field at fault.
     """
     path = Path(path)
     if not path.is_file():
@@ -527,10 +540,19 @@ def prepare_description(
             f"'{tip_link}' has {len(chain)} movable joint(s); at least "
             f"{MIN_CHAIN_JOINTS} are needed"
         )
+    movable = {j.get("name") for j in kept_joints if j.get("type") in MOVABLE}
+    missing = [n for n in keep_movable if n not in movable]
+    if missing:
+        raise DescriptionError(
+            f"robot.model: {path.name} has no movable joint(s) {', '.join(missing)} "
+            f"below robot.base_link '{base_link}'"
+        )
     welded = [
         j.get("name")
         for j in kept_joints
-        if j.get("name") not in names and j.get("type") != "fixed"
+        if j.get("name") not in names
+        and j.get("name") not in keep_movable
+        and j.get("type") != "fixed"
     ]
     for joint in kept_joints:
         if joint.get("name") in welded:

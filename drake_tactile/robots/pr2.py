@@ -28,14 +28,22 @@ from __future__ import annotations
 import dataclasses as dc
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.geometry import GeometryId, SceneGraph
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddContactMaterial,
+    GeometryId,
+    ProximityProperties,
+    SceneGraph,
+    Sphere,
+)
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     Frame,
@@ -46,6 +54,7 @@ from pydrake.multibody.tree import (
     RevoluteJoint,
     RigidBody,
     SpatialInertia,
+    UnitInertia,
     WeldJoint,
 )
 from pydrake.solvers import Solve
@@ -98,6 +107,9 @@ BALL_BODY = "r_ball_link"
 BALL_FRAME = "ball"
 #: The weld between palm and ball (its reaction force is a wrist F/T reading).
 BALL_JOINT = "r_ball_joint"
+
+# The (model, notes) whose notes this process has printed.
+_REPORTED: set = set()
 
 # --- numbers ---------------------------------------------------------------
 
@@ -219,6 +231,8 @@ def add_pr2(
     left_arm_positions=LEFT_ARM_TUCKED,
     head_positions=_HEAD_DEFAULT,
     weld_fixed_joints: bool = True,
+    model_path=None,
+    cache_dir=None,
 ) -> Pr2Handles:
     """Adds the PR2 to an unfinalized plant and returns its handles.
 
@@ -245,6 +259,12 @@ def add_pr2(
             and the model's actuation vector is exactly the right arm.
             False keeps them as actuated joints with those default
             positions; the caller must hold them (``Pr2Handles.held_joints``).
+        model_path: None loads our model (``models/pr2/pr2.sdf``); the path
+            of the PR2's own ``pr2.urdf`` loads that instead, prepared by
+            :func:`~drake_tactile.robots.description.prepare_description`
+            (its visual meshes converted into ``cache_dir``), with the ball
+            of our model welded to its palm (:func:`_add_ball`) and an
+            actuator per right-arm joint with the file's effort limit.
 
     Returns:
         The handles; ``plant`` is not finalized.
@@ -260,7 +280,13 @@ def add_pr2(
     package_map = parser.package_map()
     if not package_map.Contains("drake_tactile"):
         package_map.AddPackageXml(str(PACKAGE_XML))
-    if math.isclose(ball_radius, DEFAULT_BALL_RADIUS, rel_tol=0.0, abs_tol=1e-12):
+    if model_path is not None:
+        if not weld_fixed_joints:
+            raise ValueError("a PR2 from pr2.urdf needs weld_fixed_joints=True")
+        instance = _add_pr2_description(
+            plant, parser, model_path, cache_dir, ball_radius
+        )
+    elif math.isclose(ball_radius, DEFAULT_BALL_RADIUS, rel_tol=0.0, abs_tol=1e-12):
         (instance,) = parser.AddModels(url=PR2_SDF_URL)
     else:
         text = _sdf_with_ball_radius(PR2_SDF_PATH.read_text(), ball_radius)
@@ -608,11 +634,29 @@ HEIGHT_LIMIT_MARGIN = 0.01
 
 
 def add_to_plant(plant, scenario) -> Pr2Handles:
-    """Adds the PR2 (base welded, torso fixed) to an unfinalized plant."""
+    """Adds the PR2 (base welded, torso fixed) to an unfinalized plant: our
+    model, or the description ``robot.model`` names (``PR2_URDF_URL``)."""
     r = scenario.robot
     base = RigidTransform(RollPitchYaw(0.0, 0.0, r.base_yaw), r.base_position)
+    model_path = cache_dir = None
+    if r.model is not None:
+        from drake_tactile.robots.description import (
+            installed_packages,
+            mesh_cache_dir,
+            resolve_url,
+        )
+
+        model_path = resolve_url(
+            r.model, installed_packages(), Path(scenario.base_dir or ".")
+        )
+        cache_dir = mesh_cache_dir()
     return add_pr2(
-        plant, make_parser(plant), base_pose=base, torso_height=r.torso_height
+        plant,
+        make_parser(plant),
+        base_pose=base,
+        torso_height=r.torso_height,
+        model_path=model_path,
+        cache_dir=cache_dir,
     )
 
 
@@ -773,6 +817,98 @@ def _add_planar_base(
         _set_default(joint, value)
         plant.AddJointActuator(joint.name(), joint)
     return jx, jy, jt
+
+
+#: The PR2's own description, shipped by example-robot-data (``robot.model``).
+PR2_URDF_URL = "package://example-robot-data/robots/pr2_description/urdf/pr2.urdf"
+#: The ball's mass and contact (those of ``models/pr2/pr2.sdf``'s r_ball_link).
+BALL_MASS = 0.05
+BALL_MODULUS = 1e6
+BALL_RESOLUTION_HINT = 0.01
+BALL_DISSIPATION = 5.0
+BALL_FRICTION = 0.3
+
+
+def prepare_pr2_description(model_path, cache_dir=None):
+    """:func:`~drake_tactile.robots.description.prepare_description` of a
+    PR2 description: the right arm from ``base_footprint`` to the palm is
+    the chain, the torso, head and left arm stay movable (:func:`add_pr2`
+    welds them where the scenario puts them), everything else is welded.
+    ``cache_dir`` None checks the file only."""
+    from drake_tactile.robots.description import (
+        installed_packages,
+        prepare_description,
+    )
+
+    return prepare_description(
+        Path(model_path),
+        base_link=BASE_FRAME,
+        tip_link=PALM_BODY,
+        joints=list(RIGHT_ARM_JOINTS),
+        packages=installed_packages(),
+        cache_dir=cache_dir,
+        keep_movable=(TORSO_JOINT, *HEAD_JOINTS, *LEFT_ARM_JOINTS),
+    )
+
+
+def _add_pr2_description(plant, parser, model_path, cache_dir, ball_radius):
+    """Parses the prepared ``pr2.urdf`` into the plant (its notes printed
+    once per process), with our ball and the arm's actuators."""
+    prepared = prepare_pr2_description(model_path, cache_dir)
+    key = (str(model_path), prepared.notes)
+    if key not in _REPORTED:
+        _REPORTED.add(key)
+        for note in prepared.notes:
+            print(f"robot.model {Path(model_path).name}: {note}", flush=True)
+    (instance,) = parser.AddModelsFromString(prepared.text, prepared.format)
+    for name, effort in zip(prepared.chain, prepared.effort_limits, strict=True):
+        plant.AddJointActuator(name, plant.GetJointByName(name, instance), effort)
+    _add_ball(plant, instance, ball_radius)
+    return instance
+
+
+def _add_ball(plant, instance, radius: float) -> None:
+    """The probe ball of our model on a PR2 parsed from its description:
+    ``BALL_BODY`` welded (``BALL_JOINT``) ``BALL_OFFSET`` along the palm's x
+    axis, the frames ``BALL_FRAME`` at its centre and ``TOOL_FRAME`` where
+    our model has it when the description lacks it, and its compliant
+    hydroelastic sphere, the only geometry that touches."""
+    palm = plant.GetBodyByName(PALM_BODY, instance)
+    ball = plant.AddRigidBody(
+        BALL_BODY,
+        instance,
+        SpatialInertia(BALL_MASS, np.zeros(3), UnitInertia.SolidSphere(radius)),
+    )
+    plant.AddJoint(
+        WeldJoint(
+            BALL_JOINT,
+            palm.body_frame(),
+            ball.body_frame(),
+            RigidTransform([BALL_OFFSET, 0.0, 0.0]),
+        )
+    )
+    plant.AddFrame(FixedOffsetFrame(BALL_FRAME, ball.body_frame(), RigidTransform()))
+    if not plant.HasFrameNamed(TOOL_FRAME, instance):
+        plant.AddFrame(
+            FixedOffsetFrame(
+                TOOL_FRAME, palm.body_frame(), RigidTransform([0.18, 0.0, 0.0])
+            )
+        )
+    if not plant.geometry_source_is_registered():
+        return
+    props = ProximityProperties()
+    AddCompliantHydroelasticProperties(BALL_RESOLUTION_HINT, BALL_MODULUS, props)
+    AddContactMaterial(
+        dissipation=BALL_DISSIPATION,
+        friction=CoulombFriction(BALL_FRICTION, BALL_FRICTION),
+        properties=props,
+    )
+    plant.RegisterCollisionGeometry(
+        ball, RigidTransform(), Sphere(radius), "ball_collision", props
+    )
+    plant.RegisterVisualGeometry(
+        ball, RigidTransform(), Sphere(radius), "ball_visual", [0.85, 0.1, 0.1, 1.0]
+    )
 
 
 _BALL_LINK_RE = re.compile(r'(<link name="r_ball_link">.*?</link>)', re.DOTALL)
