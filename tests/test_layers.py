@@ -32,6 +32,7 @@ LAYERS = {
     # 2. robots and scene, and the scenario data they are built from.
     "robots": 2,
     "scene": 2,
+    "contact_settings": 2,
     "scenario": 2,
     # 3. Drake systems.
     "systems": 3,
