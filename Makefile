@@ -8,12 +8,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench figures clean
+.PHONY: demo test docs lint bench figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,ray,robots]'
+	$(BIN)/pip install --quiet -e '.[dev,ray,robots,docs]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -23,6 +23,12 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder -m "not browser"
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -m browser
+
+# The API reference from the docstrings, into out/api (open out/api/index.html).
+# Every warning is an error, so a broken docstring or import fails the build.
+docs: $(STAMP)
+	$(BIN)/python -W error -m pdoc drake_tactile --docformat restructuredtext \
+		--output-directory out/api
 
 # The README's pictures, from real runs: the flagship's surface.png and its
 # U / Hausdorff plots, and the Fig. 3e/f comparison on the box.

@@ -8,4 +8,5 @@ math to Drake LeafSystems and ``diagram`` assembles them around a
 MultibodyPlant; ``run``, ``compare`` and ``sweep`` run explorations.
 """
 
-__version__ = "0.1.0"
+#: The release (CHANGELOG.md); pyproject.toml reads it from here.
+__version__ = "0.2.0"

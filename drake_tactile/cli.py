@@ -36,6 +36,8 @@ import sys
 import threading
 from pathlib import Path
 
+from drake_tactile import __version__
+
 DEMO_SCENARIO = "pr2_bowl_greedy"
 _SHAPES = ("box", "sphere", "cylinder", "ellipsoid", "salad_bowl")
 
@@ -256,6 +258,9 @@ def _parser() -> argparse.ArgumentParser:
         prog="drake-tactile",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"drake-tactile {__version__}"
     )
     sub = parser.add_subparsers(dest="command", required=True)
 

@@ -19,6 +19,11 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_tactile.scenario import PlantConfig
 
+__all__ = [
+    "multibody_plant_config",
+    "set_probe_contact",
+]
+
 
 def multibody_plant_config(
     time_step: float, plant: PlantConfig

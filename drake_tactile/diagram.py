@@ -49,6 +49,15 @@ SUBSYSTEMS = (
     "monitor",
 )
 
+__all__ = [
+    "EXPORTED_OUTPUTS",
+    "SUBSYSTEMS",
+    "add_robot_in_scene",
+    "build_exploration_diagram",
+    "graphviz_with_rates",
+    "system_rates",
+]
+
 EXPORTED_OUTPUTS = {
     "tactile_sensor": ("in_contact", "contact_point", "contact_force", "tip_position"),
     "gp_estimator": (

@@ -25,6 +25,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "Reading",
+    "corrupt_force",
+    "corrupt_point",
+    "draw",
+    "dropout_active",
+    "nudge_moves",
+    "spurious_reading",
+    "window_active",
+]
+
 # Independent streams of random numbers, one per kind of fault.
 FORCE_NOISE, POINT_NOISE, DROPOUT, SPURIOUS, SPURIOUS_DIRECTION = range(5)
 

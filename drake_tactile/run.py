@@ -48,6 +48,15 @@ from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_meas
 from drake_tactile.systems.sensor_faults import nudge_object
 from drake_tactile.systems.visualizer import camera_pose, show_unlearned
 
+__all__ = [
+    "Resume",
+    "Sample",
+    "coverage_of_run",
+    "load_resume",
+    "request_stop",
+    "run",
+]
+
 # Chordal tolerance of the true object's mesh in surface.png [m].
 SURFACE_PNG_CHORD = 3e-3
 # The Meshcat button that ends a run cleanly.

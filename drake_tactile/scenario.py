@@ -15,6 +15,30 @@ from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 from drake_tactile.objects import GroundTruthObject, make_object
 from drake_tactile.robots.registry import ROBOT_KINDS
 
+__all__ = [
+    "ControllerConfig",
+    "FaultConfig",
+    "GpConfig",
+    "ObjectConfig",
+    "PlacementError",
+    "PlantConfig",
+    "PoseConfig",
+    "ProbeConfig",
+    "RobotConfig",
+    "Scenario",
+    "ScenarioError",
+    "SensorConfig",
+    "StopConfig",
+    "StrategyConfig",
+    "ViewerConfig",
+    "load_scenario",
+    "override_scenario",
+    "scenario_names",
+    "scenario_object",
+    "scenario_to_dict",
+    "validate_scenario",
+]
+
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
 

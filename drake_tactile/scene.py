@@ -19,6 +19,11 @@ from drake_tactile.geometry import write_obj
 from drake_tactile.objects import GroundTruthObject
 from drake_tactile.robots.common import make_parser
 
+__all__ = [
+    "add_scene",
+    "decimated_mesh",
+]
+
 _CONTACT = """
         <drake:proximity_properties>
           <drake:rigid_hydroelastic/>

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = [
+    "contact_point_on_sphere",
+]
+
 
 def contact_point_on_sphere(centre, radius, force, torque) -> np.ndarray:
     """Contact point on a sphere from a force/torque reading at its centre.

@@ -17,6 +17,18 @@ import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import JacobianWrtVariable
 
+__all__ = [
+    "MODELS_DIR",
+    "PACKAGE_XML",
+    "PointingSpec",
+    "Robot",
+    "RobotSpec",
+    "make_parser",
+    "no_extra_systems",
+    "tip_jacobian",
+    "tip_kinematics",
+]
+
 #: ``models/`` (holds ``package.xml`` of the ROS-style package ``drake_tactile``).
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 #: The package manifest to register with ``PackageMap.AddPackageXml``.

@@ -10,6 +10,12 @@ from __future__ import annotations
 from drake_tactile.robots import arm, cylinder, pr2
 from drake_tactile.robots.common import Robot
 
+__all__ = [
+    "ROBOTS",
+    "ROBOT_KINDS",
+    "get_robot",
+]
+
 #: ``robot.kind`` -> the robot, in the order the scenario errors list them.
 ROBOTS: dict[str, Robot] = {
     robot.kind: robot for robot in (cylinder.ROBOT, pr2.ROBOT, arm.ROBOT)

@@ -10,6 +10,12 @@ from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.scenario import GpConfig
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 
+__all__ = [
+    "FREE_SPACE",
+    "GpSurfaceEstimator",
+    "ON_SURFACE",
+]
+
 ON_SURFACE = 0.0
 FREE_SPACE = 1.0
 

@@ -21,6 +21,10 @@ from drake_tactile.control.limit_force import (
 from drake_tactile.robots.common import RobotSpec, tip_jacobian, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
 
+__all__ = [
+    "JointPdLimitForceController",
+]
+
 
 class JointPdLimitForceController(LeafSystem):
     """u = Kp_hat (q* - q) + Kd (qdot* - qdot) + u_f + u_w - tau_g, eqs. (20)-(23).

@@ -7,6 +7,11 @@ import math
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+__all__ = [
+    "EffortMonitor",
+    "ExplorationMonitor",
+]
+
 
 class ExplorationMonitor(LeafSystem):
     """Integrates the tip's path length and tracks the peak contact force.

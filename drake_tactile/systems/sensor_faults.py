@@ -13,6 +13,12 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from drake_tactile import faults
 from drake_tactile.scenario import FaultConfig
 
+__all__ = [
+    "SensorFaults",
+    "TipPush",
+    "nudge_object",
+]
+
 
 class SensorFaults(LeafSystem):
     """What a faulty sensor reports, from the true reading (issue 14).

@@ -20,6 +20,11 @@ from drake_tactile.strategies import (
 )
 from drake_tactile.surface import extract_surface
 
+__all__ = [
+    "ExplorationStrategy",
+    "make_acquisition",
+]
+
 # Normal finding: above this acquisition value the greedy step may turn back
 # (no reversal guard). Measured on sphere_normal_finding's set-up with
 # converged_value 0.95: with the guard throughout, the tip overshot goal 1

@@ -14,6 +14,13 @@ from pydrake.systems.sensors import Accelerometer
 from drake_tactile.scenario import SensorConfig
 from drake_tactile.tactile import contact_point_on_sphere
 
+__all__ = [
+    "ContactConfirmation",
+    "ReadingHold",
+    "TactileSensor",
+    "add_tactile_sensor",
+]
+
 
 class TactileSensor(LeafSystem):
     """Reports whether, where and how hard the tip touches something.

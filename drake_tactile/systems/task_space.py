@@ -25,6 +25,10 @@ from drake_tactile.control.tasks import (
 from drake_tactile.robots.common import RobotSpec, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
 
+__all__ = [
+    "TaskSpaceController",
+]
+
 
 class TaskSpaceController(LeafSystem):
     """Solves the IK (17)-(19) for q*, qdot* every ``period`` (the paper: 100 Hz).

@@ -27,6 +27,15 @@ ARROWS = (
     ("direction", Rgba(0.1, 0.75, 0.1, 1.0)),
 )
 
+__all__ = [
+    "SurfaceVisualizer",
+    "add_visualization",
+    "camera_pose",
+    "draw_variance_legend",
+    "show_unlearned",
+    "variance_colors",
+]
+
 
 def variance_colors(variance: np.ndarray, prior_variance: float) -> np.ndarray:
     """(3, V) RGB colours: red for high variance, blue for low (paper's figures)."""
