@@ -17,6 +17,8 @@ counterbalance); nothing here knows which robot it is.
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
@@ -121,6 +123,12 @@ def build_exploration_diagram(
 ):
     """Builds the exploration diagram for a scenario; returns the Diagram.
 
+    The steps, in this order: the plant, object and robot
+    (:func:`add_robot_in_scene`); the loop's systems; what the GP and the
+    controllers read (the sensor, or the sensor through the scenario's
+    faults); the wiring of the loop; the robot's own systems; the exported
+    ports; Meshcat.
+
     Args:
       scenario: a :class:`drake_tactile.scenario.Scenario`.
       meshcat: a ``pydrake.geometry.Meshcat`` to visualize in, or None.
@@ -134,7 +142,42 @@ def build_exploration_diagram(
     plant, scene_graph, robot, spec, handles = add_robot_in_scene(
         builder, scenario, scene_dir=scene_dir
     )
+    loop = _add_loop_systems(builder, scenario, plant, spec)
+    reading = _add_reading(builder, scenario, spec, loop)
+    if scenario.faults.push_on():
+        _add_tip_push(builder, scenario, plant, spec, loop.sensor)
+    contact_flag = _contact_flag(builder, scenario, reading)
+    _wire_loop(builder, plant, loop, reading, contact_flag)
+    if scenario.faults.any_on():
+        _add_effort_monitor(builder, scenario, plant, spec, loop.joint)
+    robot.add_systems(builder, plant, spec, handles)
+    _export_outputs(builder, plant)
+    if meshcat is not None:
+        from drake_tactile.systems.visualizer import add_visualization
 
+        add_visualization(
+            builder, scene_graph, meshcat, scenario, spec, keep_surfaces=keep_surfaces
+        )
+    diagram = builder.Build()
+    diagram.set_name("drake_tactile_exploration")
+    return diagram
+
+
+@dc.dataclass(frozen=True)
+class _Loop:
+    """The loop's systems, as :func:`_add_loop_systems` adds them."""
+
+    sensor: object
+    estimator: GpSurfaceEstimator
+    strategy: ExplorationStrategy
+    task_space: TaskSpaceController
+    joint: JointPdLimitForceController
+    monitor: ExplorationMonitor
+
+
+def _add_loop_systems(builder, scenario, plant, spec) -> _Loop:
+    """The sensor, the 5 Hz GP and strategy, the 100 Hz IK, the 1 kHz joint
+    controller and the monitor, named as ``SUBSYSTEMS``."""
     sensor = add_tactile_sensor(
         builder,
         plant,
@@ -182,154 +225,151 @@ def build_exploration_diagram(
             contact_threshold=scenario.sensor.force_threshold,
         ),
     )
+    return _Loop(sensor, estimator, strategy, task_space, joint, monitor)
 
-    connect = builder.Connect
-    # What the GP and the controllers read: the sensor, or the sensor seen
-    # through the scenario's faults (the monitor and the exported ports
-    # always read the true sensor).
-    reading = sensor
+
+def _add_reading(builder, scenario, spec, loop: _Loop):
+    """What the GP and the controllers read: the sensor, or the sensor seen
+    through the scenario's faults (``SensorFaults``, then ``ReadingHold``
+    when missing readings are held). The monitor and the exported ports
+    always read the true sensor."""
+    sensor, connect = loop.sensor, builder.Connect
+    if not scenario.faults.sensor_faults_on():
+        return sensor
+    reading = builder.AddNamedSystem(
+        "sensor_faults",
+        SensorFaults(
+            config=scenario.faults,
+            seed=scenario.seed,
+            time_step=scenario.time_step,
+            force_threshold=scenario.sensor.force_threshold,
+            tip_radius=spec.tip_radius,
+        ),
+    )
+    for name in ("contact_point", "contact_force", "tip_position"):
+        connect(sensor.GetOutputPort(name), reading.GetInputPort(name))
+    if not _holds_missing_readings(scenario):
+        return reading
+    hold = builder.AddNamedSystem(
+        "reading_hold",
+        ReadingHold(
+            force_threshold=scenario.sensor.force_threshold,
+            hold_time=scenario.sensor.hold_missing_time,
+            period=scenario.time_step,
+        ),
+    )
+    for name in ("contact_point", "contact_force", "reading_valid"):
+        connect(reading.GetOutputPort(name), hold.GetInputPort(name))
+    connect(
+        reading.GetOutputPort("reading_valid"),
+        loop.joint.GetInputPort("reading_valid"),
+    )
+    return hold
+
+
+def _add_tip_push(builder, scenario, plant, spec, sensor) -> None:
+    """The scenario's push on the tip (``faults.push_force``)."""
     faults = scenario.faults
-    if faults.sensor_faults_on():
-        reading = builder.AddNamedSystem(
-            "sensor_faults",
-            SensorFaults(
-                config=faults,
-                seed=scenario.seed,
-                time_step=scenario.time_step,
-                force_threshold=scenario.sensor.force_threshold,
-                tip_radius=spec.tip_radius,
-            ),
-        )
-        for name in ("contact_point", "contact_force", "tip_position"):
-            connect(sensor.GetOutputPort(name), reading.GetInputPort(name))
-        if _holds_missing_readings(scenario):
-            hold = builder.AddNamedSystem(
-                "reading_hold",
-                ReadingHold(
-                    force_threshold=scenario.sensor.force_threshold,
-                    hold_time=scenario.sensor.hold_missing_time,
-                    period=scenario.time_step,
-                ),
-            )
-            for name in ("contact_point", "contact_force", "reading_valid"):
-                connect(reading.GetOutputPort(name), hold.GetInputPort(name))
-            connect(
-                reading.GetOutputPort("reading_valid"),
-                joint.GetInputPort("reading_valid"),
-            )
-            reading = hold
-    if faults.push_on():
-        push = builder.AddNamedSystem(
-            "tip_push",
-            TipPush(
-                tip_body=spec.tip_body,
-                force=faults.push_force,
-                start=faults.push_start,
-                duration=faults.push_duration,
-                period=scenario.time_step,
-                contact_threshold=scenario.sensor.force_threshold,
-            ),
-        )
-        connect(
-            sensor.GetOutputPort("contact_force"), push.GetInputPort("contact_force")
-        )
-        connect(
-            push.GetOutputPort("applied_spatial_force"),
-            plant.get_applied_spatial_force_input_port(),
-        )
-    contact_flag = reading.GetOutputPort("in_contact")
-    if scenario.sensor.contact_confirm_time > 0:
-        confirm = builder.AddNamedSystem(
-            "contact_confirmation",
-            ContactConfirmation(
-                force_threshold=scenario.sensor.force_threshold,
-                confirm_time=scenario.sensor.contact_confirm_time,
-                period=scenario.time_step,
-            ),
-        )
-        connect(
-            reading.GetOutputPort("contact_force"),
-            confirm.GetInputPort("contact_force"),
-        )
-        contact_flag = confirm.GetOutputPort("in_contact")
-    connect(contact_flag, estimator.GetInputPort("in_contact"))
-    connect(
-        reading.GetOutputPort("contact_point"), estimator.GetInputPort("contact_point")
+    push = builder.AddNamedSystem(
+        "tip_push",
+        TipPush(
+            tip_body=spec.tip_body,
+            force=faults.push_force,
+            start=faults.push_start,
+            duration=faults.push_duration,
+            period=scenario.time_step,
+            contact_threshold=scenario.sensor.force_threshold,
+        ),
     )
-    connect(
-        sensor.GetOutputPort("tip_position"), estimator.GetInputPort("tip_position")
+    builder.Connect(
+        sensor.GetOutputPort("contact_force"), push.GetInputPort("contact_force")
     )
-    connect(estimator.GetOutputPort("gp_model"), strategy.GetInputPort("gp_model"))
-    connect(
-        estimator.GetOutputPort("has_surface"), strategy.GetInputPort("has_surface")
-    )
-    connect(contact_flag, strategy.GetInputPort("in_contact"))
-    connect(
-        reading.GetOutputPort("contact_point"), strategy.GetInputPort("contact_point")
-    )
-    connect(sensor.GetOutputPort("tip_position"), strategy.GetInputPort("tip_position"))
-    connect(plant.get_state_output_port(), task_space.GetInputPort("robot_state"))
-    connect(estimator.GetOutputPort("gp_model"), task_space.GetInputPort("gp_model"))
-    connect(
-        estimator.GetOutputPort("has_surface"), task_space.GetInputPort("has_surface")
-    )
-    connect(strategy.GetOutputPort("direction"), task_space.GetInputPort("direction"))
-    connect(
-        reading.GetOutputPort("contact_force"), task_space.GetInputPort("contact_force")
-    )
-    connect(
-        reading.GetOutputPort("contact_point"), task_space.GetInputPort("contact_point")
-    )
-    connect(plant.get_state_output_port(), joint.GetInputPort("robot_state"))
-    connect(
-        task_space.GetOutputPort("desired_state"), joint.GetInputPort("desired_state")
-    )
-    connect(
-        task_space.GetOutputPort("surface_normal"),
-        joint.GetInputPort("surface_normal"),
-    )
-    connect(reading.GetOutputPort("contact_force"), joint.GetInputPort("contact_force"))
-    connect(joint.GetOutputPort("actuation"), plant.get_actuation_input_port())
-    if faults.any_on():
-        effort = builder.AddNamedSystem(
-            "effort_monitor",
-            EffortMonitor(
-                effort_limits=[
-                    plant.get_joint_actuator(i).effort_limit()
-                    for i in plant.GetJointActuatorIndices()
-                ],
-                period=scenario.time_step,
-                joint_damping=spec.plant_joint_damping,
-                actuation_matrix=plant.MakeActuationMatrix(),
-                num_positions=plant.num_positions(),
-            ),
-        )
-        connect(joint.GetOutputPort("actuation"), effort.GetInputPort("actuation"))
-        if spec.plant_joint_damping is not None:
-            connect(plant.get_state_output_port(), effort.GetInputPort("robot_state"))
-    connect(sensor.GetOutputPort("tip_position"), monitor.GetInputPort("tip_position"))
-    connect(
-        sensor.GetOutputPort("contact_force"), monitor.GetInputPort("contact_force")
+    builder.Connect(
+        push.GetOutputPort("applied_spatial_force"),
+        plant.get_applied_spatial_force_input_port(),
     )
 
-    robot.add_systems(builder, plant, spec, handles)
 
+def _contact_flag(builder, scenario, reading):
+    """The in-contact flag the GP and the strategy read: the reading's, or
+    debounced by ``ContactConfirmation`` (``sensor.contact_confirm_time``)."""
+    if scenario.sensor.contact_confirm_time <= 0:
+        return reading.GetOutputPort("in_contact")
+    confirm = builder.AddNamedSystem(
+        "contact_confirmation",
+        ContactConfirmation(
+            force_threshold=scenario.sensor.force_threshold,
+            confirm_time=scenario.sensor.contact_confirm_time,
+            period=scenario.time_step,
+        ),
+    )
+    builder.Connect(
+        reading.GetOutputPort("contact_force"), confirm.GetInputPort("contact_force")
+    )
+    return confirm.GetOutputPort("in_contact")
+
+
+def _wire_loop(builder, plant, loop: _Loop, reading, contact_flag) -> None:
+    """Sensor -> GP -> strategy -> IK -> joint controller -> plant, and the
+    monitor on the true sensor."""
+    sensor, estimator, strategy = loop.sensor, loop.estimator, loop.strategy
+    task_space, joint, monitor = loop.task_space, loop.joint, loop.monitor
+    state = plant.get_state_output_port()
+    for port, system, name in [
+        (contact_flag, estimator, "in_contact"),
+        (reading.GetOutputPort("contact_point"), estimator, "contact_point"),
+        (sensor.GetOutputPort("tip_position"), estimator, "tip_position"),
+        (estimator.GetOutputPort("gp_model"), strategy, "gp_model"),
+        (estimator.GetOutputPort("has_surface"), strategy, "has_surface"),
+        (contact_flag, strategy, "in_contact"),
+        (reading.GetOutputPort("contact_point"), strategy, "contact_point"),
+        (sensor.GetOutputPort("tip_position"), strategy, "tip_position"),
+        (state, task_space, "robot_state"),
+        (estimator.GetOutputPort("gp_model"), task_space, "gp_model"),
+        (estimator.GetOutputPort("has_surface"), task_space, "has_surface"),
+        (strategy.GetOutputPort("direction"), task_space, "direction"),
+        (reading.GetOutputPort("contact_force"), task_space, "contact_force"),
+        (reading.GetOutputPort("contact_point"), task_space, "contact_point"),
+        (state, joint, "robot_state"),
+        (task_space.GetOutputPort("desired_state"), joint, "desired_state"),
+        (task_space.GetOutputPort("surface_normal"), joint, "surface_normal"),
+        (reading.GetOutputPort("contact_force"), joint, "contact_force"),
+        (sensor.GetOutputPort("tip_position"), monitor, "tip_position"),
+        (sensor.GetOutputPort("contact_force"), monitor, "contact_force"),
+    ]:
+        builder.Connect(port, system.GetInputPort(name))
+    builder.Connect(joint.GetOutputPort("actuation"), plant.get_actuation_input_port())
+
+
+def _add_effort_monitor(builder, scenario, plant, spec, joint) -> None:
+    """Torque against the effort limits, for runs with faults."""
+    effort = builder.AddNamedSystem(
+        "effort_monitor",
+        EffortMonitor(
+            effort_limits=[
+                plant.get_joint_actuator(i).effort_limit()
+                for i in plant.GetJointActuatorIndices()
+            ],
+            period=scenario.time_step,
+            joint_damping=spec.plant_joint_damping,
+            actuation_matrix=plant.MakeActuationMatrix(),
+            num_positions=plant.num_positions(),
+        ),
+    )
+    builder.Connect(joint.GetOutputPort("actuation"), effort.GetInputPort("actuation"))
+    if spec.plant_joint_damping is not None:
+        builder.Connect(
+            plant.get_state_output_port(), effort.GetInputPort("robot_state")
+        )
+
+
+def _export_outputs(builder, plant) -> None:
+    """The ports of ``EXPORTED_OUTPUTS``, by name, and the robot's state."""
     for system_name, ports in EXPORTED_OUTPUTS.items():
         system = builder.GetSubsystemByName(system_name)
         for port in ports:
             builder.ExportOutput(system.GetOutputPort(port), port)
     builder.ExportOutput(plant.get_state_output_port(), "robot_state")
-
-    if meshcat is not None:
-        from drake_tactile.systems.visualizer import add_visualization
-
-        add_visualization(
-            builder, scene_graph, meshcat, scenario, spec, keep_surfaces=keep_surfaces
-        )
-
-    diagram = builder.Build()
-    diagram.set_name("drake_tactile_exploration")
-    return diagram
 
 
 def _hz(period: float) -> str:
