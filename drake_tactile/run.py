@@ -303,6 +303,13 @@ def run(
 ) -> dict:
     """Runs one exploration and writes its results to ``out_dir``.
 
+    The steps: build the diagram (:class:`_Exploration`), step it one GP
+    period at a time and sample each tick until a stop rule holds
+    (:func:`_explore`), score the final surface (:func:`_final_scores`),
+    summarise (:func:`_summary`) and write everything
+    (:func:`_write_outputs`). An error or an interrupt during the loop is
+    re-raised only once what was learned is written.
+
     With ``resume`` (:func:`load_resume`) it goes on from an interrupted
     run: the GP starts from its observations, the robot from its last state
     (when saved; else from the start pose), the travel, the samples and the
@@ -321,70 +328,123 @@ def run(
     from pydrake.common.yaml import yaml_dump_typed
 
     write_text_atomic(out / SCENARIO_FILE, yaml_dump_typed(scenario))
-    obj = scenario_object(scenario)
     try:
-        diagram = build_exploration_diagram(scenario, meshcat, scene_dir=out / "scene")
+        ex = _Exploration(scenario, out, meshcat, resume)
     except ValueError:  # e.g. an arm's start out of reach: leave no folder
         if created:
             shutil.rmtree(out, ignore_errors=True)
         raise
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    t0 = 0.0 if resume is None else resume.time_s
-    if resume is not None:
-        _continue_from(diagram, context, resume)
+    loop = _explore(ex, out, meshcat, progress, resume)
+    final = _final_scores(ex, loop.samples)
+    summary = _summary(ex, loop, final)
+    record = {
+        "scenario": scenario_to_dict(scenario),
+        "samples": [dc.asdict(s) for s in loop.samples],
+        "summary": summary,
+    }
+    try:
+        robot_state = np.array(ex.port("robot_state"))
+    except Exception:  # a broken simulation: the model is kept, not the robot
+        robot_state = None
+    failure = _write_outputs(
+        out,
+        record,
+        final.gp,
+        final.mesh,
+        meshcat,
+        ex.obj,
+        robot_state,
+        final.coverage,
+    )
+    pending = loop.pending_error or final.pending_error
+    if pending is not None:
+        raise pending
+    if failure is not None:
+        raise failure
+    return record
 
-    def port(name):
-        return diagram.GetOutputPort(name).Eval(context)
 
-    def score(mesh, **density):
+class _Exploration:
+    """One run's diagram in its simulator, the true object, and how to read
+    the diagram's exported ports and score a surface against the object."""
+
+    def __init__(self, scenario: Scenario, out: Path, meshcat, resume):
+        self.scenario = scenario
+        self.obj = scenario_object(scenario)
+        self.diagram = build_exploration_diagram(
+            scenario, meshcat, scene_dir=out / "scene"
+        )
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self.t0 = 0.0 if resume is None else resume.time_s
+        if resume is not None:
+            _continue_from(self.diagram, self.context, resume)
+
+    def port(self, name: str):
+        return self.diagram.GetOutputPort(name).Eval(self.context)
+
+    def score(self, mesh, **density):
         """Surface error against the true object (the bowl: above z_limit)."""
         return surface_error(
             mesh,
-            obj,
+            self.obj,
             ignore_support=True,
-            z_min=scenario.strategy.z_limit,
-            seed=scenario.seed,
+            z_min=self.scenario.strategy.z_limit,
+            seed=self.scenario.seed,
             **density,
         )
 
+
+@dc.dataclass
+class _LoopResult:
+    """What :func:`_explore` gathered: the samples, why it stopped, the
+    wall time it spent simulating and scoring, the normal-finding goal
+    marks, and an error or interrupt to re-raise once all is written."""
+
+    samples: list
+    reason: str = "time budget"
+    sim_wall: float = 0.0
+    metric_wall: float = 0.0
+    # Normal finding: (travel, contact point, time, acquisition) where each
+    # goal began / ended; at an end the acquisition is the found goal's a.
+    goal_marks: list = dc.field(default_factory=list)
+    pending_error: BaseException | None = None
+
+
+def _nudge_schedule(scenario: Scenario, t0: float):
+    """The object nudge's step times after ``t0`` and its move per plant
+    step (one equal move per step over ``faults.nudge_duration``)."""
+    faults = scenario.faults
+    if not faults.nudge_on():
+        return [], np.zeros(3)
+    times, step = nudge_moves(
+        faults.nudge_offset,
+        start=faults.nudge_time,
+        duration=faults.nudge_duration,
+        time_step=scenario.time_step,
+    )
+    return [float(t) for t in times if t >= t0], step
+
+
+def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopResult:
+    """Steps the diagram one GP period at a time, samples each tick (the
+    surface scored whenever the GP extracts a new one), logs it, and stops
+    at the first stop rule that holds, an interrupt or an error."""
+    global _stop_request
+    scenario, context, stop = ex.scenario, ex.context, ex.scenario.stop
     if meshcat is not None:
         meshcat.SetCameraPose(*camera_pose(scenario))
         meshcat.StartRecording(set_visualizations_while_recording=True)
         # Ends the run as the travel budget would (checked every GP tick).
         meshcat.AddButton(STOP_BUTTON)
-    simulator.Initialize()
-
-    period = scenario.gp.update_period
-    stop = scenario.stop
-    samples: list[Sample] = (
-        [] if resume is None else [Sample(**x) for x in resume.samples]
+    ex.simulator.Initialize()
+    result = _LoopResult(
+        samples=[] if resume is None else [Sample(**x) for x in resume.samples]
     )
     bar = _Progress(progress, stop.max_travel)
-    sim_wall = 0.0
-    metric_wall = 0.0
-    last_version = 0
-    # Normal finding: (travel, contact point, time, acquisition) where each
-    # goal began / ended; at an end the acquisition is the found goal's a.
-    goal_marks: list[tuple[float, np.ndarray, float, float | None]] = []
-    last_goal = 0
-    finding = scenario.strategy.acquisition == "normal_finding"
-    reason = "time budget"
-    # Raised during the loop; re-raised once what was learned is written.
-    pending_error: BaseException | None = None
     log = _RunLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
-    faults = scenario.faults
-    # The nudge, one equal move per plant step over faults.nudge_duration.
-    nudges, nudge_step = [], np.zeros(3)
-    if faults.nudge_on():
-        times, nudge_step = nudge_moves(
-            faults.nudge_offset,
-            start=faults.nudge_time,
-            duration=faults.nudge_duration,
-            time_step=scenario.time_step,
-        )
-        nudges = [float(t) for t in times if t >= t0]
-    global _stop_request
+    nudges, nudge_step = _nudge_schedule(scenario, ex.t0)
+    last_version, last_goal = 0, 0
     _stop_request = None
     k = 0
     try:
@@ -392,168 +452,191 @@ def run(
             if _stop_request is not None:
                 raise KeyboardInterrupt(_stop_request)
             k += 1
-            t_next = k * period + 0.5 * scenario.time_step
-            if t0 + t_next > stop.max_sim_time + 1e-9:
+            t_next = k * scenario.gp.update_period + 0.5 * scenario.time_step
+            if ex.t0 + t_next > stop.max_sim_time + 1e-9:
                 break
             start = time.perf_counter()
-            while nudges and nudges[0] <= t0 + t_next:
-                simulator.AdvanceTo(max(nudges.pop(0) - t0, context.get_time()))
-                nudge_object(diagram, context, nudge_step)
-            simulator.AdvanceTo(t_next)
-            sim_wall += time.perf_counter() - start
+            while nudges and nudges[0] <= ex.t0 + t_next:
+                ex.simulator.AdvanceTo(max(nudges.pop(0) - ex.t0, context.get_time()))
+                nudge_object(ex.diagram, context, nudge_step)
+            ex.simulator.AdvanceTo(t_next)
+            result.sim_wall += time.perf_counter() - start
 
-            u = _finite_or_none(port("uncertainty")[0])
-            version = int(port("surface_version")[0])
             errors = None
+            version = int(ex.port("surface_version")[0])
             if version != last_version:
                 last_version = version
-                mesh = port("surface_mesh")
+                mesh = ex.port("surface_mesh")
                 if not mesh.is_empty:
                     start = time.perf_counter()
-                    errors = score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
-                    metric_wall += time.perf_counter() - start
-            force = port("contact_force")
-            travel = float(port("travel")[0])
-            sample = Sample(
-                time_s=round(t0 + float(context.get_time()), 6),
-                travel_m=travel,
-                n_points=int(port("num_points")[0]),
-                uncertainty=u if errors is not None else None,
-                hausdorff_m=_finite_or_none(errors.hausdorff) if errors else None,
-                p95_m=_finite_or_none(errors.p95) if errors else None,
-                mean_distance_m=_finite_or_none(errors.mean) if errors else None,
-                in_contact=bool(port("in_contact")[0] > 0.5),
-                contact_force_n=float(np.linalg.norm(force)),
-                acquisition=_finite_or_none(port("acquisition_value")[0]),
-                goal_index=int(port("goal_index")[0]),
-            )
-            samples.append(sample)
-            mark = (travel, np.array(port("contact_point")), sample.time_s)
-            if not goal_marks and sample.in_contact:
-                goal_marks.append((*mark, None))
+                    errors = ex.score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
+                    result.metric_wall += time.perf_counter() - start
+            sample = _sample(ex, errors)
+            result.samples.append(sample)
+            mark = (sample.travel_m, np.array(ex.port("contact_point")), sample.time_s)
+            if not result.goal_marks and sample.in_contact:
+                result.goal_marks.append((*mark, None))
             if sample.goal_index != last_goal:
                 last_goal = sample.goal_index
-                goal_marks.append((*mark, sample.acquisition))
-            bar.update(travel, sample.time_s, sample.n_points, u)
-            log.record(sample, port("gp_model"))
-            if travel >= stop.max_travel:
-                reason = "travel budget"
-                break
-            if u is not None and u < stop.min_uncertainty:
-                reason = "uncertainty threshold"
-                break
-            if finding and sample.goal_index >= len(scenario.strategy.desired_normals):
-                reason = "all normals found"
-                break
-            if meshcat is not None and meshcat.GetButtonClicks(STOP_BUTTON) > 0:
-                reason = "stopped by user"
+                result.goal_marks.append((*mark, sample.acquisition))
+            u = _finite_or_none(ex.port("uncertainty")[0])
+            bar.update(sample.travel_m, sample.time_s, sample.n_points, u)
+            log.record(sample, ex.port("gp_model"))
+            reason = _stop_rule(scenario, sample, u, meshcat)
+            if reason is not None:
+                result.reason = reason
                 break
     except KeyboardInterrupt as e:  # Ctrl-C, or SIGTERM through the CLI
-        pending_error = e
-        reason = "terminated (SIGTERM)" if str(e) == "SIGTERM" else "interrupted"
+        result.pending_error = e
+        result.reason = "terminated (SIGTERM)" if str(e) == "SIGTERM" else "interrupted"
     except Exception as e:
-        pending_error = e
-        reason = f"error: {type(e).__name__}: {first_line(e)}"
+        result.pending_error = e
+        result.reason = f"error: {type(e).__name__}: {first_line(e)}"
     finally:
         log.close()
         if meshcat is not None:
             meshcat.DeleteButton(STOP_BUTTON)
     bar.close()
+    return result
 
-    gp = port("gp_model")
+
+def _sample(ex: _Exploration, errors) -> Sample:
+    """The sample of the GP tick the diagram has just reached; ``errors``
+    is the new surface's score, or None when the tick made none."""
+    u = _finite_or_none(ex.port("uncertainty")[0])
+    return Sample(
+        time_s=round(ex.t0 + float(ex.context.get_time()), 6),
+        travel_m=float(ex.port("travel")[0]),
+        n_points=int(ex.port("num_points")[0]),
+        uncertainty=u if errors is not None else None,
+        hausdorff_m=_finite_or_none(errors.hausdorff) if errors else None,
+        p95_m=_finite_or_none(errors.p95) if errors else None,
+        mean_distance_m=_finite_or_none(errors.mean) if errors else None,
+        in_contact=bool(ex.port("in_contact")[0] > 0.5),
+        contact_force_n=float(np.linalg.norm(ex.port("contact_force"))),
+        acquisition=_finite_or_none(ex.port("acquisition_value")[0]),
+        goal_index=int(ex.port("goal_index")[0]),
+    )
+
+
+def _stop_rule(scenario: Scenario, sample: Sample, u, meshcat) -> str | None:
+    """Why the run stops after ``sample``, or None to go on (the time
+    budget is the loop's own)."""
+    if sample.travel_m >= scenario.stop.max_travel:
+        return "travel budget"
+    if u is not None and u < scenario.stop.min_uncertainty:
+        return "uncertainty threshold"
+    if scenario.strategy.acquisition == "normal_finding" and sample.goal_index >= len(
+        scenario.strategy.desired_normals
+    ):
+        return "all normals found"
+    if meshcat is not None and meshcat.GetButtonClicks(STOP_BUTTON) > 0:
+        return "stopped by user"
+    return None
+
+
+@dc.dataclass
+class _FinalScores:
+    """The final model, its surface (extracted once more at the scenario's
+    resolution), U (8) and errors over it, the coverage, and what failed
+    while scoring (the run keeps what was learned and says so)."""
+
+    gp: object
+    mesh: SurfaceMesh
+    uncertainty: float | None = None
+    errors: object = None
+    coverage: RunCoverage | None = None
+    failures: list = dc.field(default_factory=list)
+    pending_error: BaseException | None = None
+
+
+def _final_scores(ex: _Exploration, samples: list) -> _FinalScores:
+    """Scores the final model; each sample gets the coverage it had."""
+    scenario = ex.scenario
+    final = _FinalScores(gp=ex.port("gp_model"), mesh=SurfaceMesh.empty())
     bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
-    errors_after: list[str] = []
-    final_mesh, final_u, final_errors = SurfaceMesh.empty(), None, None
     try:
-        if port("has_surface")[0] > 0.5:
-            final_mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
-        if not final_mesh.is_empty:
-            final_u = uncertainty_measure(final_mesh)
-            final_errors = score(final_mesh)
+        if ex.port("has_surface")[0] > 0.5:
+            final.mesh = extract_surface(
+                final.gp, bounds, scenario.gp.surface_resolution
+            )
+        if not final.mesh.is_empty:
+            final.uncertainty = uncertainty_measure(final.mesh)
+            final.errors = ex.score(final.mesh)
     except Exception as e:  # keep what was learned; say what failed
-        errors_after.append(f"final scoring: {type(e).__name__}: {first_line(e)}")
-        pending_error = pending_error or e
-    coverage = None
+        final.failures.append(f"final scoring: {type(e).__name__}: {first_line(e)}")
+        final.pending_error = e
     try:
-        coverage = score_coverage(
+        final.coverage = score_coverage(
             scenario,
-            obj,
-            final_mesh,
-            gp.points,
-            gp.values,
+            ex.obj,
+            final.mesh,
+            final.gp.points,
+            final.gp.values,
             [s.n_points for s in samples],
         )
-        for sample, value in zip(samples, coverage.curve, strict=True):
+        for sample, value in zip(samples, final.coverage.curve, strict=True):
             sample.coverage = value
     except Exception as e:  # keep what was learned; say what failed
-        errors_after.append(f"coverage: {type(e).__name__}: {first_line(e)}")
-        pending_error = pending_error or e
-    first_contact = _finite_or_none(t0 + port("first_contact_time")[0])
+        final.failures.append(f"coverage: {type(e).__name__}: {first_line(e)}")
+        final.pending_error = final.pending_error or e
+    return final
+
+
+def _summary(ex: _Exploration, loop: _LoopResult, final: _FinalScores) -> dict:
+    """run.json's summary: how the run stopped, the final scores, contact
+    and force, the wall times; the faults and the normal goals when the
+    scenario has them."""
+    scenario, context, samples = ex.scenario, ex.context, loop.samples
+    gp, errors = final.gp, final.errors
+    first_contact = _finite_or_none(ex.t0 + ex.port("first_contact_time")[0])
     after = [
         s for s in samples if first_contact is not None and s.time_s >= first_contact
     ]
+
+    def error(name):
+        return _finite_or_none(getattr(errors, name)) if errors else None
+
     summary = {
-        "stop_reason": reason,
+        "stop_reason": loop.reason,
         "travel_m": samples[-1].travel_m if samples else 0.0,
-        "sim_time_s": t0 + float(context.get_time()),
+        "sim_time_s": ex.t0 + float(context.get_time()),
         "n_points": int(gp.num_points),
         "n_surface_points": int(np.sum(np.asarray(gp.values) == 0.0)),
-        "final_uncertainty": None if final_u is None else _finite_or_none(final_u),
-        "final_hausdorff_m": (
-            _finite_or_none(final_errors.hausdorff) if final_errors else None
-        ),
+        "final_uncertainty": _finite_or_none(final.uncertainty)
+        if final.uncertainty is not None
+        else None,
+        "final_hausdorff_m": error("hausdorff"),
         # The two directions of the Hausdorff distance: how far the learned
         # surface strays from the object (estimate_to_truth) and how far
         # the object's surface lies from the learned one (truth_to_estimate:
         # large where a part was never touched).
-        "final_estimate_to_truth_m": (
-            _finite_or_none(final_errors.estimate_to_truth) if final_errors else None
-        ),
-        "final_truth_to_estimate_m": (
-            _finite_or_none(final_errors.truth_to_estimate) if final_errors else None
-        ),
-        "final_p95_m": _finite_or_none(final_errors.p95) if final_errors else None,
-        "final_mean_distance_m": (
-            _finite_or_none(final_errors.mean) if final_errors else None
-        ),
-        **(coverage.summary if coverage else {}),
+        "final_estimate_to_truth_m": error("estimate_to_truth"),
+        "final_truth_to_estimate_m": error("truth_to_estimate"),
+        "final_p95_m": error("p95"),
+        "final_mean_distance_m": error("mean"),
+        **(final.coverage.summary if final.coverage else {}),
         "first_contact_time_s": first_contact,
-        "max_contact_force_n": float(port("max_contact_force")[0]),
+        "max_contact_force_n": float(ex.port("max_contact_force")[0]),
         "force_limit_n": scenario.controller.force_limit,
         "contact_fraction": (
             sum(s.in_contact for s in after) / len(after) if after else 0.0
         ),
-        "wall_time_s": sim_wall + metric_wall,
-        "simulation_wall_time_s": sim_wall,
-        "metrics_wall_time_s": metric_wall,
-        "realtime_factor": float(context.get_time()) / sim_wall
-        if sim_wall > 0
+        "wall_time_s": loop.sim_wall + loop.metric_wall,
+        "simulation_wall_time_s": loop.sim_wall,
+        "metrics_wall_time_s": loop.metric_wall,
+        "realtime_factor": float(context.get_time()) / loop.sim_wall
+        if loop.sim_wall > 0
         else 0.0,
     }
-    if faults.any_on():
-        summary["faults"] = _fault_summary(diagram, context, faults, gp)
-    if finding:
+    if scenario.faults.any_on():
+        summary["faults"] = _fault_summary(ex.diagram, context, scenario.faults, gp)
+    if scenario.strategy.acquisition == "normal_finding":
         summary["normal_goals"] = _normal_goals(
-            scenario, obj, goal_marks, summary["travel_m"]
+            scenario, ex.obj, loop.goal_marks, summary["travel_m"]
         )
-    summary["errors"] = errors_after
-    record = {
-        "scenario": scenario_to_dict(scenario),
-        "samples": [dc.asdict(s) for s in samples],
-        "summary": summary,
-    }
-    try:
-        robot_state = np.array(port("robot_state"))
-    except Exception:  # a broken simulation: the model is kept, not the robot
-        robot_state = None
-    failure = _write_outputs(
-        out, record, gp, final_mesh, meshcat, obj, robot_state, coverage
-    )
-    if pending_error is not None:
-        raise pending_error
-    if failure is not None:
-        raise failure
-    return record
+    summary["errors"] = final.failures
+    return summary
 
 
 def _run_probing(scenario: Scenario, out: Path) -> dict:
