@@ -173,7 +173,7 @@ def _sweep(args) -> int:
     if args.compare is not None:
         if args.spec is not None or args.report is not None:
             raise ValueError("--compare BEFORE AFTER takes no spec and no --report")
-        from drake_tactile.sweep_compare import compare_sweeps
+        from drake_tactile.sweep import compare_sweeps
 
         print(compare_sweeps(*args.compare), end="")
         return 0

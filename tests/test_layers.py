@@ -43,7 +43,6 @@ LAYERS = {
     "compare": 5,
     "plots": 5,
     "sweep": 5,
-    "sweep_compare": 5,
     "show": 5,
     # 6. the command line.
     "cli": 6,

@@ -26,6 +26,7 @@ from drake_tactile.sweep import (
     report,
     run_sweep,
 )
+from drake_tactile.sweep import execute as sweep_execute
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "sweeps" / "smoke.yaml"
@@ -672,7 +673,7 @@ def _compared_pair(tmp_path):
 
 
 def test_compare_sweeps_against_hand_computed_figures(tmp_path):
-    from drake_tactile.sweep_compare import compare_sweeps
+    from drake_tactile.sweep import compare_sweeps
 
     before, after = _compared_pair(tmp_path)
     text = compare_sweeps(before, after)
@@ -884,11 +885,11 @@ def test_a_case_recorded_by_an_older_version_counts_as_finished(tmp_path):
     )
     assert older != case.scenario_yaml
     (d / "scenario.yaml").write_text(older)
-    assert sweep_module._is_finished(d, case)
+    assert sweep_execute._is_finished(d, case)
     (d / "scenario.yaml").write_text(
         case.scenario_yaml.replace("force_limit: 3.0", "force_limit: 2.0")
     )
-    assert not sweep_module._is_finished(d, case)
+    assert not sweep_execute._is_finished(d, case)
 
 
 def test_a_case_resolved_in_another_checkout_counts_as_finished(tmp_path):
@@ -907,13 +908,13 @@ def test_a_case_resolved_in_another_checkout_counts_as_finished(tmp_path):
     )
     assert elsewhere != case.scenario_yaml
     (d / "scenario.yaml").write_text(elsewhere)
-    assert sweep_module._is_finished(d, case)
+    assert sweep_execute._is_finished(d, case)
     # A relative mesh path is resolved from base_dir: there it matters.
     a = dc.replace(
         scenario, object=dc.replace(scenario.object, shape="mesh", path="m.obj")
     )
-    assert not sweep_module._same_scenario(a, dc.replace(a, base_dir="/elsewhere"))
-    assert sweep_module._same_scenario(a, dc.replace(a))
+    assert not sweep_execute._same_scenario(a, dc.replace(a, base_dir="/elsewhere"))
+    assert sweep_execute._same_scenario(a, dc.replace(a))
 
 
 @pytest.mark.slow

@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_tactile.sweep import CRITERIA, case_row, load_sweep_index
+from drake_tactile.sweep.criteria import CRITERIA, case_row
+from drake_tactile.sweep.report import load_sweep_index
 
 __all__ = ["compare_sweeps", "sweep_rows"]
 
