@@ -54,9 +54,7 @@ controller:
   slide_along_height_limits: true
   level_push_at_height_limits: true
 gp:
-  # As in pr2_bowl_greedy: the tip centre beside each contact (on the
-  # sweep, 2026-12-21: 11/11 either way, worst true angle 2.2 deg against
-  # 1.5, worst travel 1.40x against 1.75x; docs/results.md).
+  # As in pr2_bowl_greedy: the tip centre beside each contact.
   tip_free_space_in_contact: true
   # The arm's reachable region above the range restriction.
   workspace_lower: [0.25, -0.55, 0.54]

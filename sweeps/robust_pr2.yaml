@@ -2,10 +2,8 @@
 # 24-34 cm, heights 7-11 cm) placed within +-5 cm of the nominal spot on the
 # table, a box (about 20 x 15 x 10 cm) and a pot-like upright cylinder
 # standing on the table; five seeds, greedy, 3 m each. The flagship demo
-# (pr2_bowl_greedy as shipped) is case "base". Since 2026-12-21 the shipped
-# scenario is the PR2's object-agnostic set (what was
-# sweeps/robust_pr2_unseen.yaml, with the tip centres beside the contacts);
-# before, it was tuned on the nominal bowl. Results: docs/results.md.
+# (pr2_bowl_greedy as shipped) is case "base"; its settings take nothing
+# from the object. Results: docs/results.md.
 #   drake-tactile sweep sweeps/robust_pr2.yaml --out out/sweeps/robust_pr2
 name: robust_pr2
 scenario: pr2_bowl_greedy
