@@ -185,6 +185,8 @@ class _Urdf:
                     joint.remove(node)
         for node in model.findall("gazebo"):
             model.remove(node)
+        for link in model.findall("link"):
+            link.attrib.pop("type", None)  # the PR2's sensor links say type="laser"
         transmissions = model.findall("transmission")
         for node in transmissions:
             model.remove(node)
