@@ -23,6 +23,11 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.sweep.spec import _STRATEGY_ALIASES, SweepSpec
 
+__all__ = [
+    "Case",
+    "expand_cases",
+]
+
 # Object parameters a size scale multiplies (lengths; a bowl's wall
 # thickness stays what it is).
 _SCALED_FIELDS = ("size", "radius", "height", "radii", "diameter")

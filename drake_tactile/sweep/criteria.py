@@ -10,6 +10,19 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.sweep.cases import _case_status
 
+__all__ = [
+    "CRITERIA",
+    "MAX_FORCE_RATIO",
+    "MAX_GOAL_ANGLE_DEG",
+    "MAX_GOAL_TRAVEL_RATIO",
+    "MIN_CONTACT_FRACTION",
+    "MIN_COVERAGE",
+    "MIN_FSCORE_2CM",
+    "MIN_U_DROP",
+    "REPORT_TRAVELS",
+    "case_row",
+]
+
 # Travel lengths at which a case's figures are reported [m].
 REPORT_TRAVELS = (1.0, 2.0, 4.0, 8.0)
 

@@ -20,6 +20,11 @@ from drake_tactile.sweep.cases import Case, _case_status, expand_cases
 from drake_tactile.sweep.report import report
 from drake_tactile.sweep.spec import load_sweep_spec
 
+__all__ = [
+    "run_case",
+    "run_sweep",
+]
+
 
 def _is_finished(case_dir: Path, case: Case) -> bool:
     status = _case_status(case_dir)

@@ -23,6 +23,11 @@ from drake_tactile.sweep.criteria import (
     case_row,
 )
 
+__all__ = [
+    "load_sweep_index",
+    "report",
+]
+
 
 def _fmt(value, spec=".3g"):
     if value is None:

@@ -14,6 +14,14 @@ from drake_tactile.scenario import (
     first_line,
 )
 
+__all__ = [
+    "PlacementRange",
+    "SWEEP_DIR",
+    "SizeRange",
+    "SweepSpec",
+    "load_sweep_spec",
+]
+
 SWEEP_DIR = Path(__file__).resolve().parents[2] / "sweeps"
 
 
