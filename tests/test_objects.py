@@ -1,4 +1,4 @@
-"""Ground-truth shapes (objects.py) and mesh helpers (geometry.py)."""
+"""Ground-truth shapes (the objects package) and mesh helpers (geometry.py)."""
 
 from __future__ import annotations
 
