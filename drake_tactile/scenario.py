@@ -260,7 +260,7 @@ class StrategyConfig:
     # The variance acquisition (9) and its gradient (6) in float32 (the GP
     # model, its mean, U and the scores stay float64): about half the cost of
     # these solves past a few thousand points, ~1e-5 absolute error
-    # (docs/performance.md, docs/decisions.md). False: float64.
+    # (docs/history/performance-2026-12-23.md, docs/decisions.md). False: float64.
     single_precision: bool = True
 
 
@@ -462,7 +462,7 @@ class PlantConfig:
     ``MultibodyPlantConfig`` and the probe's and the object's contact
     geometry. The defaults are Drake 1.51's own and the shipped models'
     values, so a scenario without a ``plant:`` section runs as before.
-    docs/performance.md "The plant's step" measures the choices."""
+    docs/history/performance-2026-12-23.md "The plant's step" measures the choices."""
 
     # Drake's discrete contact solver: lagged, similar, sap or tamsi.
     discrete_contact_approximation: str = "lagged"

@@ -258,7 +258,8 @@ class ContactConfirmation(Diagram):
     when the force is above it now and c = n. The rule is one Drake
     ``SymbolicVectorSystem`` (c+ = above ? min(c + 1, n) : 0), evaluated in
     C++, so nothing of it runs in Python at the plant's 1 kHz
-    (docs/performance.md: 17 us per step as a Python LeafSystem, 3 us so).
+    (docs/history/performance-2026-12-23.md: 17 us per step as a Python
+    LeafSystem, 3 us so).
 
     .. pydrake_system::
 

@@ -258,8 +258,8 @@ class SurfaceVisualizer(LeafSystem):
       With ``keep_surfaces`` (for a recording) every surface stays in
       Meshcat, hidden once replaced, so the replay shows the surface grow:
       about 100 kB of Meshcat memory per surface, one per extraction
-      (docs/performance.md, the soak). Without it each new surface deletes
-      the last (live viewing, memory flat);
+      (docs/history/performance-2026-12-23.md, the soak). Without it each new
+      surface deletes the last (live viewing, memory flat);
     - the travelled path of the tip and the tactile points (on-surface dark,
       free-space light), drawn in chunks that appear over time;
     - arrows at the contact point for the GP normal (red), the variance
