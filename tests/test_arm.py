@@ -214,6 +214,7 @@ def test_an_sdformat_arm_is_prepared_as_its_urdf_twin(tmp_path):
         np.testing.assert_allclose(M[0], M[1], rtol=1e-9, atol=1e-12)
 
 
+@needs_robots  # the Panda scenario's settings
 def test_an_sdformat_arm_runs_in_the_exploration_loop(tmp_path):
     """The SDFormat arm in the Panda scenario's loop, started with the
     probe pointing ahead (+x, towards the box): in a real Simulator the
