@@ -30,19 +30,18 @@ import dataclasses as dc
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import (
-    AddCompliantHydroelasticProperties,
-    AddContactMaterial,
-    ProximityProperties,
-    Sphere,
-)
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.multibody.plant import CoulombFriction
 from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 from pydrake.solvers import Solve
 
-from drake_tactile.robots.common import PointingSpec, Robot, RobotSpec, tip_jacobian
+from drake_tactile.robots.common import (
+    PointingSpec,
+    Robot,
+    RobotSpec,
+    add_probe_sphere,
+    tip_jacobian,
+)
 from drake_tactile.robots.description import (
     PreparedArm,
     mesh_cache_dir,
@@ -65,10 +64,6 @@ POINTING_WEIGHT = 0.05
 TIP_DAMPING_RATIO = 0.5
 JOINT_LIMIT_WEIGHT = 10.0
 JOINT_LIMIT_MARGIN = 0.05
-# The probe's contact: the PR2 ball's (models/pr2/pr2.sdf).
-PROBE_MODULUS = 1e6
-PROBE_DISSIPATION = 5.0
-PROBE_FRICTION = 0.3
 MODEL_NAME = "arm"
 # The (model, notes) whose notes this process has printed.
 _REPORTED: set = set()
@@ -125,24 +120,8 @@ def add_to_plant(plant, scenario) -> ArmHandles:
             RigidTransform(np.asarray(r.probe.offset, dtype=float)),
         )
     )
-    if plant.geometry_source_is_registered():
-        props = ProximityProperties()
-        AddCompliantHydroelasticProperties(radius / 3.0, PROBE_MODULUS, props)
-        AddContactMaterial(
-            dissipation=PROBE_DISSIPATION,
-            friction=CoulombFriction(PROBE_FRICTION, PROBE_FRICTION),
-            properties=props,
-        )
-        plant.RegisterCollisionGeometry(
-            probe, RigidTransform(), Sphere(radius), "probe", props
-        )
-        plant.RegisterVisualGeometry(
-            probe,
-            RigidTransform(),
-            Sphere(radius),
-            "probe",
-            np.array([0.85, 0.1, 0.1, 1.0]),
-        )
+    # The PR2 ball's contact; a hint of a third of the radius.
+    add_probe_sphere(plant, probe, radius, resolution_hint=radius / 3.0, name="probe")
     return ArmHandles(instance, prepared, probe, _tool_axis(r.probe.offset))
 
 

@@ -14,15 +14,27 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddContactMaterial,
+    ProximityProperties,
+    Sphere,
+)
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import CoulombFriction
 from pydrake.multibody.tree import JacobianWrtVariable
 
 __all__ = [
     "MODELS_DIR",
     "PACKAGE_XML",
+    "PROBE_DISSIPATION",
+    "PROBE_FRICTION",
+    "PROBE_MODULUS",
     "PointingSpec",
     "Robot",
     "RobotSpec",
+    "add_probe_sphere",
     "make_parser",
     "no_extra_systems",
     "tip_jacobian",
@@ -151,3 +163,32 @@ class Robot:
     make_spec: Callable[[Any, Any, Any], RobotSpec]
     probe_radius: Callable[[Any], float]
     add_systems: Callable[[Any, Any, RobotSpec, Any], None] = no_extra_systems
+
+
+#: The probe ball's contact, as models/pr2/pr2.sdf states it for the PR2's
+#: ball: compliant hydroelastic, modulus [Pa], Hunt-Crossley dissipation
+#: [s/m], Coulomb friction (static = dynamic).
+PROBE_MODULUS = 1e6
+PROBE_DISSIPATION = 5.0
+PROBE_FRICTION = 0.3
+PROBE_RGBA = (0.85, 0.1, 0.1, 1.0)
+
+
+def add_probe_sphere(plant, body, radius: float, *, resolution_hint: float, name: str):
+    """Registers a probe sphere of ``radius`` at ``body``'s origin: a
+    compliant-hydroelastic collision geometry with the probe's contact
+    (``PROBE_*``; the only geometry of a robot that touches anything) and a
+    red visual. Does nothing when the plant has no SceneGraph."""
+    if not plant.geometry_source_is_registered():
+        return
+    props = ProximityProperties()
+    AddCompliantHydroelasticProperties(resolution_hint, PROBE_MODULUS, props)
+    AddContactMaterial(
+        dissipation=PROBE_DISSIPATION,
+        friction=CoulombFriction(PROBE_FRICTION, PROBE_FRICTION),
+        properties=props,
+    )
+    plant.RegisterCollisionGeometry(body, RigidTransform(), Sphere(radius), name, props)
+    plant.RegisterVisualGeometry(
+        body, RigidTransform(), Sphere(radius), name, np.array(PROBE_RGBA)
+    )

@@ -32,18 +32,11 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.geometry import (
-    AddCompliantHydroelasticProperties,
-    AddContactMaterial,
-    GeometryId,
-    ProximityProperties,
-    SceneGraph,
-    Sphere,
-)
+from pydrake.geometry import GeometryId, SceneGraph
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     Frame,
@@ -68,6 +61,7 @@ from drake_tactile.robots.common import (
     PointingSpec,
     Robot,
     RobotSpec,
+    add_probe_sphere,
     make_parser,
 )
 
@@ -821,12 +815,10 @@ def _add_planar_base(
 
 #: The PR2's own description, shipped by example-robot-data (``robot.model``).
 PR2_URDF_URL = "package://example-robot-data/robots/pr2_description/urdf/pr2.urdf"
-#: The ball's mass and contact (those of ``models/pr2/pr2.sdf``'s r_ball_link).
+#: The ball's mass and mesh resolution (``models/pr2/pr2.sdf``'s r_ball_link;
+#: its contact is ``common.PROBE_*``).
 BALL_MASS = 0.05
-BALL_MODULUS = 1e6
 BALL_RESOLUTION_HINT = 0.01
-BALL_DISSIPATION = 5.0
-BALL_FRICTION = 0.3
 
 
 def prepare_pr2_description(model_path, cache_dir=None):
@@ -894,20 +886,8 @@ def _add_ball(plant, instance, radius: float) -> None:
                 TOOL_FRAME, palm.body_frame(), RigidTransform([0.18, 0.0, 0.0])
             )
         )
-    if not plant.geometry_source_is_registered():
-        return
-    props = ProximityProperties()
-    AddCompliantHydroelasticProperties(BALL_RESOLUTION_HINT, BALL_MODULUS, props)
-    AddContactMaterial(
-        dissipation=BALL_DISSIPATION,
-        friction=CoulombFriction(BALL_FRICTION, BALL_FRICTION),
-        properties=props,
-    )
-    plant.RegisterCollisionGeometry(
-        ball, RigidTransform(), Sphere(radius), "ball_collision", props
-    )
-    plant.RegisterVisualGeometry(
-        ball, RigidTransform(), Sphere(radius), "ball_visual", [0.85, 0.1, 0.1, 1.0]
+    add_probe_sphere(
+        plant, ball, radius, resolution_hint=BALL_RESOLUTION_HINT, name="ball"
     )
 
 
