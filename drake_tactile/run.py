@@ -471,7 +471,8 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
                     start = time.perf_counter()
                     errors = ex.score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
                     result.metric_wall += time.perf_counter() - start
-            sample = _sample(ex, errors)
+            u = _finite_or_none(ex.port("uncertainty")[0])
+            sample = _sample(ex, errors, u)
             result.samples.append(sample)
             mark = (sample.travel_m, np.array(ex.port("contact_point")), sample.time_s)
             if not result.goal_marks and sample.in_contact:
@@ -479,7 +480,6 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             if sample.goal_index != last_goal:
                 last_goal = sample.goal_index
                 result.goal_marks.append((*mark, sample.acquisition))
-            u = _finite_or_none(ex.port("uncertainty")[0])
             bar.update(sample.travel_m, sample.time_s, sample.n_points, u)
             log.record(sample, ex.port("gp_model"))
             reason = _stop_rule(scenario, sample, u, meshcat)
@@ -500,10 +500,10 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
     return result
 
 
-def _sample(ex: _Exploration, errors) -> Sample:
+def _sample(ex: _Exploration, errors, u) -> Sample:
     """The sample of the GP tick the diagram has just reached; ``errors``
-    is the new surface's score, or None when the tick made none."""
-    u = _finite_or_none(ex.port("uncertainty")[0])
+    is the new surface's score, or None when the tick made none, and ``u``
+    the GP's U (8) at the tick."""
     return Sample(
         time_s=round(ex.t0 + float(ex.context.get_time()), 6),
         travel_m=float(ex.port("travel")[0]),
