@@ -117,15 +117,21 @@ class _RunLog:
 
     def record(self, sample: Sample, gp) -> None:
         """The sample, and the model's observations not yet written."""
-        if sample.n_points > self.rows:
+        self.catch_up(gp, sample.time_s)
+        self._samples.write(json.dumps(dc.asdict(sample)) + "\n")
+        self._samples.flush()
+
+    def catch_up(self, gp, time_s: float) -> None:
+        """Writes the model's observations not yet in the log: each tick,
+        and once more when the loop ends, however it ended (an interrupt
+        can land between a tick's step and its record)."""
+        if gp.num_points > self.rows:
             self._write_rows(
                 np.asarray(gp.points)[self.rows :],
                 np.asarray(gp.values)[self.rows :],
-                sample.time_s,
+                time_s,
             )
             self._file.flush()
-        self._samples.write(json.dumps(dc.asdict(sample)) + "\n")
-        self._samples.flush()
 
     def close(self) -> None:
         self._file.close()
@@ -493,6 +499,10 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
         result.pending_error = e
         result.reason = f"error: {type(e).__name__}: {first_line(e)}"
     finally:
+        try:
+            log.catch_up(ex.port("gp_model"), ex.t0 + float(context.get_time()))
+        except Exception:  # a broken simulation: the log keeps what it has
+            pass
         log.close()
         if meshcat is not None:
             meshcat.DeleteButton(STOP_BUTTON)
