@@ -342,16 +342,11 @@ def run(
         raise
     loop = _explore(ex, out, meshcat, progress, resume)
     final = _final_scores(ex, loop.samples)
-    summary = _summary(ex, loop, final)
     record = {
         "scenario": scenario_to_dict(scenario),
         "samples": [dc.asdict(s) for s in loop.samples],
-        "summary": summary,
+        "summary": _summary(ex, loop, final),
     }
-    try:
-        robot_state = np.array(ex.port("robot_state"))
-    except Exception:  # a broken simulation: the model is kept, not the robot
-        robot_state = None
     failure = _write_outputs(
         out,
         record,
@@ -359,7 +354,7 @@ def run(
         final.mesh,
         meshcat,
         ex.obj,
-        robot_state,
+        ex.robot_state(),
         final.coverage,
     )
     pending = loop.pending_error or final.pending_error
@@ -388,6 +383,14 @@ class _Exploration:
 
     def port(self, name: str):
         return self.diagram.GetOutputPort(name).Eval(self.context)
+
+    def robot_state(self):
+        """The robot's state, or None from a broken simulation (the model
+        is kept then, not the robot)."""
+        try:
+            return np.array(self.port("robot_state"))
+        except Exception:
+            return None
 
     def score(self, mesh, **density):
         """Surface error against the true object (the bowl: above z_limit)."""
@@ -438,19 +441,15 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
     at the first stop rule that holds, an interrupt or an error."""
     global _stop_request
     scenario, context, stop = ex.scenario, ex.context, ex.scenario.stop
-    if meshcat is not None:
-        meshcat.SetCameraPose(*camera_pose(scenario))
-        meshcat.StartRecording(set_visualizations_while_recording=True)
-        # Ends the run as the travel budget would (checked every GP tick).
-        meshcat.AddButton(STOP_BUTTON)
+    _start_meshcat(scenario, meshcat)
     ex.simulator.Initialize()
     result = _LoopResult(
         samples=[] if resume is None else [Sample(**x) for x in resume.samples]
     )
     bar = _Progress(progress, stop.max_travel)
     log = _RunLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
-    nudges, nudge_step = _nudge_schedule(scenario, ex.t0)
-    last_version, last_goal = 0, 0
+    nudges = _nudge_schedule(scenario, ex.t0)
+    seen = {"version": 0, "goal": 0}
     _stop_request = None
     k = 0
     try:
@@ -461,31 +460,8 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             t_next = k * scenario.gp.update_period + 0.5 * scenario.time_step
             if ex.t0 + t_next > stop.max_sim_time + 1e-9:
                 break
-            start = time.perf_counter()
-            while nudges and nudges[0] <= ex.t0 + t_next:
-                ex.simulator.AdvanceTo(max(nudges.pop(0) - ex.t0, context.get_time()))
-                nudge_object(ex.diagram, context, nudge_step)
-            ex.simulator.AdvanceTo(t_next)
-            result.sim_wall += time.perf_counter() - start
-
-            errors = None
-            version = int(ex.port("surface_version")[0])
-            if version != last_version:
-                last_version = version
-                mesh = ex.port("surface_mesh")
-                if not mesh.is_empty:
-                    start = time.perf_counter()
-                    errors = ex.score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
-                    result.metric_wall += time.perf_counter() - start
-            u = _finite_or_none(ex.port("uncertainty")[0])
-            sample = _sample(ex, errors, u)
-            result.samples.append(sample)
-            mark = (sample.travel_m, np.array(ex.port("contact_point")), sample.time_s)
-            if not result.goal_marks and sample.in_contact:
-                result.goal_marks.append((*mark, None))
-            if sample.goal_index != last_goal:
-                last_goal = sample.goal_index
-                result.goal_marks.append((*mark, sample.acquisition))
+            _advance(ex, t_next, nudges, result)
+            sample, u = _tick(ex, result, seen)
             bar.update(sample.travel_m, sample.time_s, sample.n_points, u)
             log.record(sample, ex.port("gp_model"))
             reason = _stop_rule(scenario, sample, u, meshcat)
@@ -508,6 +484,55 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             meshcat.DeleteButton(STOP_BUTTON)
     bar.close()
     return result
+
+
+def _start_meshcat(scenario: Scenario, meshcat) -> None:
+    """Frames the scene, starts the recording and adds the stop button,
+    which ends the run as the travel budget would (read every GP tick)."""
+    if meshcat is None:
+        return
+    meshcat.SetCameraPose(*camera_pose(scenario))
+    meshcat.StartRecording(set_visualizations_while_recording=True)
+    meshcat.AddButton(STOP_BUTTON)
+
+
+def _advance(ex: _Exploration, t_next: float, nudges, result: _LoopResult) -> None:
+    """Advances the simulator to ``t_next``, moving the object at each of
+    the nudge's step times on the way (``nudges``: the pending times and
+    the move per step, from :func:`_nudge_schedule`)."""
+    times, step = nudges
+    start = time.perf_counter()
+    while times and times[0] <= ex.t0 + t_next:
+        ex.simulator.AdvanceTo(max(times.pop(0) - ex.t0, ex.context.get_time()))
+        nudge_object(ex.diagram, ex.context, step)
+    ex.simulator.AdvanceTo(t_next)
+    result.sim_wall += time.perf_counter() - start
+
+
+def _tick(ex: _Exploration, result: _LoopResult, seen: dict):
+    """One GP tick's sample: the new surface scored if the GP extracted one
+    (``seen`` holds the last surface version and goal index), the sample
+    appended and the normal-finding goal marks kept. Returns the sample
+    and U (None when not finite)."""
+    errors = None
+    version = int(ex.port("surface_version")[0])
+    if version != seen["version"]:
+        seen["version"] = version
+        mesh = ex.port("surface_mesh")
+        if not mesh.is_empty:
+            start = time.perf_counter()
+            errors = ex.score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
+            result.metric_wall += time.perf_counter() - start
+    u = _finite_or_none(ex.port("uncertainty")[0])
+    sample = _sample(ex, errors, u)
+    result.samples.append(sample)
+    mark = (sample.travel_m, np.array(ex.port("contact_point")), sample.time_s)
+    if not result.goal_marks and sample.in_contact:
+        result.goal_marks.append((*mark, None))
+    if sample.goal_index != seen["goal"]:
+        seen["goal"] = sample.goal_index
+        result.goal_marks.append((*mark, sample.acquisition))
+    return sample, u
 
 
 def _sample(ex: _Exploration, errors, u) -> Sample:
@@ -682,23 +707,9 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
         z_min=scenario.strategy.z_limit,
     )
     n = int(np.searchsorted(result.travel_m, budget - 1e-12) + 1)
-    n = min(n, len(result))
-    samples = [
-        {
-            "probe": k,
-            "time_s": None,
-            "travel_m": float(result.travel_m[k]),
-            "n_points": int(result.n_points[k]),
-            "uncertainty": _finite_or_none(result.uncertainty[k]),
-            "hausdorff_m": _finite_or_none(result.hausdorff[k]),
-            "p95_m": _finite_or_none(result.p95[k]),
-            "mean_distance_m": _finite_or_none(result.mean[k]),
-            "in_contact": None,
-            "contact_force_n": None,
-        }
-        for k in range(n)
-    ]
+    samples = _probing_samples(result, min(n, len(result)))
     # The model of the first n probes: the GP's data are in insertion order.
+    n = len(samples)
     m = int(result.n_points[n - 1])
     gp = GPImplicitSurface(**gp_params)
     gp.add(np.asarray(result.gp.points)[:m], np.asarray(result.gp.values)[:m])
@@ -718,13 +729,49 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     for sample, value in zip(samples, coverage.curve, strict=True):
         sample["coverage"] = value
     wall = time.perf_counter() - start
-    summary = {
+    summary = _probing_summary(scenario, samples, gp, mesh, errors, coverage, wall)
+    record = {
+        "scenario": scenario_to_dict(scenario),
+        "samples": samples,
+        "summary": summary,
+    }
+    failure = _write_outputs(out, record, gp, mesh, None, obj, coverage=coverage)
+    if failure is not None:
+        raise failure
+    return record
+
+
+def _probing_samples(result, n: int) -> list[dict]:
+    """The first ``n`` probes of a probing result as run.json samples (no
+    closed loop: no time, contact or force)."""
+    return [
+        {
+            "probe": k,
+            "time_s": None,
+            "travel_m": float(result.travel_m[k]),
+            "n_points": int(result.n_points[k]),
+            "uncertainty": _finite_or_none(result.uncertainty[k]),
+            "hausdorff_m": _finite_or_none(result.hausdorff[k]),
+            "p95_m": _finite_or_none(result.p95[k]),
+            "mean_distance_m": _finite_or_none(result.mean[k]),
+            "in_contact": None,
+            "contact_force_n": None,
+        }
+        for k in range(n)
+    ]
+
+
+def _probing_summary(scenario, samples, gp, mesh, errors, coverage, wall) -> dict:
+    """run.json's summary of a probing run; the closed loop's fields are
+    None."""
+    budget = scenario.stop.max_travel
+    return {
         "stop_reason": (
             "travel budget" if samples[-1]["travel_m"] >= budget else "probes used"
         ),
         "travel_m": samples[-1]["travel_m"],
         "sim_time_s": None,
-        "n_probes": n,
+        "n_probes": len(samples),
         "n_points": int(gp.num_points),
         "n_surface_points": int(np.sum(np.asarray(gp.values) == 0.0)),
         "final_uncertainty": None
@@ -750,15 +797,6 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
         "metrics_wall_time_s": None,
         "realtime_factor": None,
     }
-    record = {
-        "scenario": scenario_to_dict(scenario),
-        "samples": samples,
-        "summary": summary,
-    }
-    failure = _write_outputs(out, record, gp, mesh, None, obj, coverage=coverage)
-    if failure is not None:
-        raise failure
-    return record
 
 
 def scenario_reach(scenario) -> Reach:

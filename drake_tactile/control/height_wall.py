@@ -5,7 +5,7 @@ through the joint stiffness, and the compliance projector (21)-(23) removes
 most of that stiffness along ``p = J^T n`` whenever the surface normal n has
 a vertical part (the foot of a bowl's wall, the lower edge of a box). The
 contact push along -n then drives the tip through the limit and squeezes it
-onto the table (docs/decisions.md, "Robustness on objects it has not seen").
+onto the table (docs/history/decisions-2026-12-23.md).
 The wall is a Cartesian spring-damper on the tip height that bypasses the
 projector:
 
