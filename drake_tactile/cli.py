@@ -21,6 +21,9 @@ Commands:
   drake-tactile show DIR
       Serve a finished run: its learned surface beside the true object in
       Meshcat, and its meshcat.html recording to replay.
+  drake-tactile animate DIR [--out FILE.gif] [--frames N]
+      An animated GIF of a finished run's learned surface growing
+      (default DIR/growth.gif, 12 frames).
   drake-tactile scenarios
       List the shipped scenarios.
 
@@ -245,6 +248,28 @@ def _show(args) -> int:
     return 0
 
 
+def _animate(args) -> int:
+    from drake_tactile.animate import animate_run
+
+    # --frames is parsed here, not by argparse (whose error is two lines).
+    try:
+        frames = int(args.frames)
+    except ValueError:
+        raise ValueError(
+            f"--frames takes a whole number, got '{args.frames}'"
+        ) from None
+    if frames < 1:
+        raise ValueError(f"--frames must be at least 1, got {frames}")
+    run_dir = Path(args.run_dir)
+    out = Path(args.out) if args.out is not None else run_dir / "growth.gif"
+    animation = animate_run(run_dir, out, frames=frames)
+    print(
+        f"Wrote {out} ({len(animation.n_points)} frames, "
+        f"{animation.n_points[0]} to {animation.n_points[-1]} points)"
+    )
+    return 0
+
+
 def _scenarios(args) -> int:
     from drake_tactile.scenario import scenario_names
 
@@ -377,6 +402,22 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("run_dir", metavar="DIR", help="the run's --out folder")
     show.add_argument("--meshcat-host", default="localhost", metavar="HOST")
     show.set_defaults(func=_show)
+
+    animate = sub.add_parser(
+        "animate", help="a GIF of a finished run's learned surface growing"
+    )
+    animate.add_argument("run_dir", metavar="DIR", help="the run's --out folder")
+    animate.add_argument(
+        "--out", metavar="FILE.gif", help="the GIF to write (default DIR/growth.gif)"
+    )
+    animate.add_argument(
+        "--frames",
+        default="12",
+        metavar="N",
+        help="how many frames, spread over the run, the last of all its data "
+        "(default 12)",
+    )
+    animate.set_defaults(func=_animate)
 
     scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
     scenarios.set_defaults(func=_scenarios)
