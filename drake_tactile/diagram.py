@@ -26,7 +26,13 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_tactile.contact_settings import multibody_plant_config, set_probe_contact
 from drake_tactile.robots.registry import get_robot
 from drake_tactile.scenario import Scenario, scenario_object
-from drake_tactile.scene import add_scene
+from drake_tactile.scene import (
+    FreeBody,
+    add_free_object_joint,
+    add_scene,
+    filter_free_object_contact,
+    free_body_inertia,
+)
 from drake_tactile.systems.gp_estimator import GpSurfaceEstimator
 from drake_tactile.systems.joint_controller import JointPdLimitForceController
 from drake_tactile.systems.monitor import EffortMonitor, ExplorationMonitor
@@ -51,11 +57,16 @@ SUBSYSTEMS = (
     "monitor",
 )
 
+#: The diagram's input with a push (scenario.push): [active, n_d (3)].
+PUSH_COMMAND = "push_command"
+
 __all__ = [
+    "PUSH_COMMAND",
     "EXPORTED_OUTPUTS",
     "SUBSYSTEMS",
     "add_robot_in_scene",
     "build_exploration_diagram",
+    "free_object_body",
     "graphviz_with_rates",
     "system_rates",
 ]
@@ -103,19 +114,39 @@ def add_robot_in_scene(builder, scenario, *, scene_dir=None):
     plant, scene_graph = AddMultibodyPlant(
         multibody_plant_config(scenario.time_step, scenario.plant), builder
     )
+    obj = scenario_object(scenario)
+    free = free_object_body(scenario, obj)
     add_scene(
         plant,
-        scenario_object(scenario),
+        obj,
         scene_dir,
         contact_triangles=scenario.plant.object_contact_triangles,
+        friction=scenario.object.friction,
+        free_body=free,
     )
     robot = get_robot(scenario.robot.kind)
     handles = robot.add_to_plant(plant, scenario)
+    free_joint = None if free is None else add_free_object_joint(plant, free)
     plant.Finalize()
     spec = robot.make_spec(plant, scenario, handles)
     set_probe_contact(plant, scene_graph, spec.tip_body, scenario.plant)
+    if free_joint is not None:  # the object starts where the scenario put it
+        filter_free_object_contact(plant, scene_graph)
+        start = free_joint.position_start()
+        spec.q_nominal[start : start + free_joint.num_positions()] = 0.0
     plant.SetDefaultPositions(spec.q_nominal)
     return plant, scene_graph, robot, spec, handles
+
+
+def free_object_body(scenario, obj) -> FreeBody | None:
+    """The free object's inertia (``object.free``), or None when welded."""
+    if not scenario.object.free:
+        return None
+    return free_body_inertia(
+        *obj.triangle_mesh(),
+        mass=scenario.object.mass,
+        density=scenario.object.density,
+    )
 
 
 def build_exploration_diagram(
@@ -148,6 +179,10 @@ def build_exploration_diagram(
         _add_tip_push(builder, scenario, plant, spec, loop.sensor)
     contact_flag = _contact_flag(builder, scenario, reading)
     _wire_loop(builder, plant, loop, reading, contact_flag)
+    if scenario.push.on():
+        # [active, n_d]: the run sets it when the last goal is found.
+        builder.ExportInput(loop.task_space.GetInputPort(PUSH_COMMAND), PUSH_COMMAND)
+        builder.ConnectInput(PUSH_COMMAND, loop.joint.GetInputPort(PUSH_COMMAND))
     if scenario.faults.any_on():
         _add_effort_monitor(builder, scenario, plant, spec, loop.joint)
     robot.add_systems(builder, plant, spec, handles)
@@ -206,6 +241,7 @@ def _add_loop_systems(builder, scenario, plant, spec) -> _Loop:
             config=scenario.controller,
             approach_direction=scenario.robot.approach_direction,
             contact_threshold=scenario.sensor.force_threshold,
+            push=scenario.push if scenario.push.on() else None,
         ),
     )
     joint = builder.AddNamedSystem(
@@ -216,6 +252,7 @@ def _add_loop_systems(builder, scenario, plant, spec) -> _Loop:
             config=scenario.controller,
             time_step=scenario.time_step,
             pause_on_missing_reading=_holds_missing_readings(scenario),
+            push=scenario.push if scenario.push.on() else None,
         ),
     )
     monitor = builder.AddNamedSystem(

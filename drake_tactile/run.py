@@ -30,11 +30,16 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_tactile.coverage import Reach, RunCoverage, reach_of, score_run
-from drake_tactile.diagram import build_exploration_diagram
+from drake_tactile.diagram import (
+    PUSH_COMMAND,
+    build_exploration_diagram,
+    free_object_body,
+)
 from drake_tactile.faults import nudge_moves
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
 from drake_tactile.probing import LIFT_COST, probing_bounds, run_point_probing
+from drake_tactile.push import PushResult, run_push
 from drake_tactile.robots.registry import get_robot
 from drake_tactile.scenario import (
     PROBING_STRATEGIES,
@@ -44,11 +49,13 @@ from drake_tactile.scenario import (
     scenario_object,
     scenario_to_dict,
 )
+from drake_tactile.scene import FREE_JOINT
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 from drake_tactile.systems.sensor_faults import nudge_object
 from drake_tactile.systems.visualizer import camera_pose, show_unlearned
 
 __all__ = [
+    "ObjectMotion",
     "Resume",
     "Sample",
     "coverage_of_run",
@@ -69,6 +76,8 @@ SCENARIO_FILE = "scenario.yaml"
 # Surface-error sampling density while running (the final score uses the
 # metrics module's denser default).
 LOOP_SAMPLES_PER_M2 = 3e4
+# The stop reason of a normal-finding run whose goals are all found.
+ALL_FOUND = "all normals found"
 
 
 @dc.dataclass
@@ -380,6 +389,23 @@ class _Exploration:
         self.t0 = 0.0 if resume is None else resume.time_s
         if resume is not None:
             _continue_from(self.diagram, self.context, resume)
+        self.free_joint = None
+        if scenario.object.free:
+            plant = self.diagram.GetSubsystemByName("plant")
+            self.free_joint = (plant, plant.GetJointByName(FREE_JOINT))
+            self.free_com = free_object_body(scenario, self.obj).com
+        if scenario.push.on():  # off until the last goal is found
+            self.diagram.GetInputPort(PUSH_COMMAND).FixValue(self.context, np.zeros(4))
+
+    def object_coordinates(self):
+        """A free object's six joint coordinates now, or None if welded."""
+        if self.free_joint is None:
+            return None
+        plant, joint = self.free_joint
+        plant_context = plant.GetMyContextFromRoot(self.context)
+        return np.concatenate(
+            [joint.get_translation(plant_context), joint.get_angles(plant_context)]
+        )
 
     def port(self, name: str):
         return self.diagram.GetOutputPort(name).Eval(self.context)
@@ -405,6 +431,42 @@ class _Exploration:
 
 
 @dc.dataclass
+class ObjectMotion:
+    """A free object's motion over a run, read at every GP tick (5 Hz): the
+    largest displacement of its centre of mass [m] and rotation [deg] from
+    where it started, and its pose at the end (the centre of mass's
+    displacement and roll, pitch, yaw from the free joint)."""
+
+    max_displacement_m: float = 0.0
+    max_rotation_deg: float = 0.0
+    final_displacement: list = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    final_rpy_deg: list = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def update(self, q: np.ndarray) -> None:
+        """Takes the free joint's six coordinates (xyz [m], rpy [rad])."""
+        from pydrake.math import RollPitchYaw
+
+        shift = np.asarray(q[:3], dtype=float)
+        angle = RollPitchYaw(q[3:6]).ToRotationMatrix().ToAngleAxis().angle()
+        self.max_displacement_m = max(
+            self.max_displacement_m, float(np.linalg.norm(shift))
+        )
+        self.max_rotation_deg = max(self.max_rotation_deg, float(np.degrees(angle)))
+        self.final_displacement = shift.tolist()
+        self.final_rpy_deg = np.degrees(np.asarray(q[3:6], dtype=float)).tolist()
+
+    def summary(self) -> dict:
+        return {
+            "max_displacement_m": self.max_displacement_m,
+            "max_rotation_deg": self.max_rotation_deg,
+            "final_displacement_m": self.final_displacement,
+            "final_rpy_deg": self.final_rpy_deg,
+            "final_distance_m": float(np.linalg.norm(self.final_displacement)),
+            "sampled": "every GP tick",
+        }
+
+
+@dc.dataclass
 class _LoopResult:
     """What :func:`_explore` gathered: the samples, why it stopped, the
     wall time it spent simulating and scoring, the normal-finding goal
@@ -418,6 +480,10 @@ class _LoopResult:
     # goal began / ended; at an end the acquisition is the found goal's a.
     goal_marks: list = dc.field(default_factory=list)
     pending_error: BaseException | None = None
+    # A free object's motion (object.free), else None.
+    motion: ObjectMotion | None = None
+    # The push after the last goal (scenario.push), else None.
+    push: PushResult | None = None
 
 
 def _nudge_schedule(scenario: Scenario, t0: float):
@@ -444,7 +510,8 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
     _start_meshcat(scenario, meshcat)
     ex.simulator.Initialize()
     result = _LoopResult(
-        samples=[] if resume is None else [Sample(**x) for x in resume.samples]
+        samples=[] if resume is None else [Sample(**x) for x in resume.samples],
+        motion=None if ex.free_joint is None else ObjectMotion(),
     )
     bar = _Progress(progress, stop.max_travel)
     log = _RunLog(out / TACTILE_LOG, out / SAMPLES_LOG, resume)
@@ -465,6 +532,11 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             bar.update(sample.travel_m, sample.time_s, sample.n_points, u)
             log.record(sample, ex.port("gp_model"))
             reason = _stop_rule(scenario, sample, u, meshcat)
+            if reason == ALL_FOUND and scenario.push.on():
+                start = time.perf_counter()
+                result.push = run_push(ex, meshcat)
+                result.sim_wall += time.perf_counter() - start
+                reason = f"push: {result.push.end_reason}"
             if reason is not None:
                 result.reason = reason
                 break
@@ -526,6 +598,8 @@ def _tick(ex: _Exploration, result: _LoopResult, seen: dict):
     u = _finite_or_none(ex.port("uncertainty")[0])
     sample = _sample(ex, errors, u)
     result.samples.append(sample)
+    if result.motion is not None:
+        result.motion.update(ex.object_coordinates())
     mark = (sample.travel_m, np.array(ex.port("contact_point")), sample.time_s)
     if not result.goal_marks and sample.in_contact:
         result.goal_marks.append((*mark, None))
@@ -564,7 +638,7 @@ def _stop_rule(scenario: Scenario, sample: Sample, u, meshcat) -> str | None:
     if scenario.strategy.acquisition == "normal_finding" and sample.goal_index >= len(
         scenario.strategy.desired_normals
     ):
-        return "all normals found"
+        return ALL_FOUND
     if meshcat is not None and meshcat.GetButtonClicks(STOP_BUTTON) > 0:
         return "stopped by user"
     return None
@@ -670,6 +744,11 @@ def _summary(ex: _Exploration, loop: _LoopResult, final: _FinalScores) -> dict:
         summary["normal_goals"] = _normal_goals(
             scenario, ex.obj, loop.goal_marks, summary["travel_m"]
         )
+    if loop.push is not None:
+        summary["push"] = loop.push.summary()
+    if loop.motion is not None:
+        # The scores above are against the object where it started.
+        summary["object_motion"] = loop.motion.summary()
     summary["errors"] = final.failures
     return summary
 

@@ -22,6 +22,7 @@ __all__ = [
     "ObjectConfig",
     "PlacementError",
     "PlantConfig",
+    "PushConfig",
     "PoseConfig",
     "ProbeConfig",
     "RobotConfig",
@@ -82,10 +83,22 @@ class ObjectConfig:
     path: str | None = None
     # Shape "mesh": factor on the file's coordinates [-].
     scale: float | None = None
+    # A free body resting on its support under gravity instead of welded to
+    # the world (only for an object that stands on a support; docs/
+    # decisions.md, "Resting objects").
+    free: bool = False
+    # A free object's mass [kg] (default 1), or its density [kg/m^3]
+    # instead; the inertia is the solid shape's at uniform density.
+    mass: float | None = None
+    density: float | None = None
+    # Coulomb friction of the object against its support, static = dynamic
+    # [-] (default 0.3). Against the probe Drake combines it with the
+    # probe's 0.3: 2 mu 0.3 / (mu + 0.3).
+    friction: float | None = None
 
     def params(self) -> dict:
         """The non-empty shape parameters, as keyword arguments."""
-        skip = {"shape"}
+        skip = {"shape", "free", "mass", "density", "friction"}
         return {
             f.name: getattr(self, f.name)
             for f in dc.fields(self)
@@ -482,6 +495,36 @@ class PlantConfig:
 
 
 @dc.dataclass
+class PushConfig:
+    """A push after normal finding (``distance`` > 0): once the last goal is
+    found, the tip pushes the object at that point along -n_d, the last
+    desired normal, for ``distance``, under its own force limit, and the run
+    ends when the tip has gone that far along -n_d, when contact has been
+    lost for ``lost_contact_time``, or after ``max_time``.
+
+    During the push the contact task (11) pushes along -n_d instead of the
+    GP normal at ``speed``, the tangent task holds the tip's place across
+    it (no strategy step), and the limit-force law caps the force at
+    ``force_limit`` instead of the exploration's limit (docs/controller.md,
+    section 8).
+    """
+
+    # The commanded push distance along -n_d [m]; 0 = no push.
+    distance: float = 0.0
+    # The limit-force law's limit during the push [N].
+    force_limit: float = 10.0
+    # The contact task's push velocity during the push [m/s].
+    speed: float = 0.05
+    # Contact lost for this long ends the push [s].
+    lost_contact_time: float = 0.2
+    # The push's time budget [s].
+    max_time: float = 10.0
+
+    def on(self) -> bool:
+        return self.distance > 0
+
+
+@dc.dataclass
 class Scenario:
     """Everything one exploration run needs."""
 
@@ -503,6 +546,7 @@ class Scenario:
     stop: StopConfig = dc.field(default_factory=StopConfig)
     viewer: ViewerConfig = dc.field(default_factory=ViewerConfig)
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
+    push: PushConfig = dc.field(default_factory=PushConfig)
     # Directory relative paths in the scenario are resolved against.
     base_dir: str = ""
 
@@ -883,6 +927,8 @@ def _validate_object(s: Scenario) -> None:
         obj = scenario_object(s)
     except (ValueError, FileNotFoundError, TypeError) as e:
         raise ScenarioError(f"bad object: {first_line(e)}") from None
+    _validate_free_object(s, obj)
+    _validate_push(s)
     lower, upper = obj.bounds
     ws_lower = np.asarray(s.gp.workspace_lower, dtype=float)
     ws_upper = np.asarray(s.gp.workspace_upper, dtype=float)
@@ -899,6 +945,54 @@ def _validate_object(s: Scenario) -> None:
             f"robot.initial_tip_position {s.robot.initial_tip_position} lies "
             "inside the object"
         )
+
+
+def _validate_free_object(s: Scenario, obj) -> None:
+    """``object.free`` and its mass, density and friction."""
+    o = s.object
+    _check(isinstance(o.free, bool), f"object.free must be true or false, got {o.free}")
+    if o.friction is not None:
+        _check(
+            _is_number(o.friction) and 0 < o.friction <= 2,
+            f"object.friction must be a number in (0, 2], got {o.friction}",
+        )
+    for key in ("mass", "density"):
+        value = getattr(o, key)
+        if value is None:
+            continue
+        _check(o.free, f"object.{key} is for a free object; set object.free: true")
+        _positive(value, f"object.{key}")
+    if not o.free:
+        return
+    _check(
+        o.mass is None or o.density is None,
+        "object.mass and object.density both given; give one",
+    )
+    _check(
+        obj.support_height is not None,
+        f"object.free needs an object that stands on a support (a bowl, or a "
+        f"box or cylinder with on_support: true); this {o.shape} floats",
+    )
+    _check(
+        not s.faults.nudge_on(),
+        "faults.nudge_offset moves a welded object; a free object moves itself "
+        "(leave the nudge out with object.free: true)",
+    )
+
+
+def _validate_push(s: Scenario) -> None:
+    """The ``push:`` section: positive values, and only after normal finding."""
+    p = s.push
+    _nonnegative(p.distance, "push.distance")
+    if not p.on():
+        return
+    for key in ("force_limit", "speed", "lost_contact_time", "max_time"):
+        _positive(getattr(p, key), f"push.{key}")
+    _check(
+        s.strategy.acquisition == "normal_finding",
+        "push.distance needs strategy.acquisition normal_finding: the push "
+        "starts at the last goal found",
+    )
 
 
 def scenario_to_dict(s: Scenario) -> dict:

@@ -40,10 +40,12 @@ LAYERS = {
     "diagram": 4,
     # 5. running.
     "run": 5,
+    "push": 5,
     "compare": 5,
     "plots": 5,
     "sweep": 5,
     "show": 5,
+    "animate": 5,
     # 6. the command line.
     "cli": 6,
 }

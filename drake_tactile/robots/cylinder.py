@@ -52,8 +52,13 @@ def make_spec(plant, scenario, handles) -> RobotSpec:
     for joint, value in zip(joints, [*start, 0.0, 0.0, 0.0], strict=True):
         q0[joint.position_start()] = value
     controlled = np.array([j.position_start() for j in joints])
-    kp = np.array([c.kp_translation] * 3 + [c.kp_rotation] * 3)
-    kd = _joint_damping(scenario)
+    # Over all of the plant's velocities: a free object's come after the
+    # robot's six, with no gain.
+    velocities = [j.velocity_start() for j in joints]
+    kp = np.zeros(plant.num_velocities())
+    kp[velocities] = [c.kp_translation] * 3 + [c.kp_rotation] * 3
+    kd = np.zeros(plant.num_velocities())
+    kd[velocities] = _joint_damping(scenario)
     plant_damping = None
     if c.implicit_joint_damping:
         # What add_to_plant gave the joints: the plant applies -Kd qdot, the

@@ -15,6 +15,8 @@ __all__ = [
     "MAX_FORCE_RATIO",
     "MAX_GOAL_ANGLE_DEG",
     "MAX_GOAL_TRAVEL_RATIO",
+    "MAX_REST_DISPLACEMENT_M",
+    "MAX_REST_ROTATION_DEG",
     "MIN_CONTACT_FRACTION",
     "MIN_COVERAGE",
     "MIN_FSCORE_2CM",
@@ -69,6 +71,14 @@ MAX_GOAL_ANGLE_DEG = 10.0
 
 
 MAX_GOAL_TRAVEL_RATIO = 2.0
+
+
+# A free object (object.free) counts as left in place when its centre of
+# mass moved at most this far and it turned at most this much in the run.
+MAX_REST_DISPLACEMENT_M = 0.005
+
+
+MAX_REST_ROTATION_DEG = 2.0
 
 
 # ---- reporting -------------------------------------------------------------
@@ -215,7 +225,22 @@ def case_row(case: dict, case_dir: Path, records: dict | None = None) -> dict:
         row["pass_all"] = all(row["pass_" + key] for key in CRITERIA)
     if s.get("normal_goals"):
         row.update(_normal_goal_figures(s["normal_goals"]))
+    if s.get("object_motion"):
+        row.update(_motion_figures(s["object_motion"]))
     return row
+
+
+def _motion_figures(motion: dict) -> dict:
+    """A free object's columns: how far it moved and turned, and whether it
+    stayed within MAX_REST_DISPLACEMENT_M and MAX_REST_ROTATION_DEG."""
+    moved, turned = motion["max_displacement_m"], motion["max_rotation_deg"]
+    return {
+        "object_max_displacement_m": moved,
+        "object_max_rotation_deg": turned,
+        "object_final_distance_m": motion["final_distance_m"],
+        "object_at_rest": moved <= MAX_REST_DISPLACEMENT_M
+        and turned <= MAX_REST_ROTATION_DEG,
+    }
 
 
 def _add_coverage(record: dict, case_dir: Path) -> None:

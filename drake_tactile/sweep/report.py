@@ -17,6 +17,8 @@ from drake_tactile.sweep.criteria import (
     HAUSDORFF_LEVELS_M,
     MAX_GOAL_ANGLE_DEG,
     MAX_GOAL_TRAVEL_RATIO,
+    MAX_REST_DISPLACEMENT_M,
+    MAX_REST_ROTATION_DEG,
     REPORT_TRAVELS,
     UNCERTAINTY_LEVELS,
     _curve,
@@ -116,6 +118,9 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
     finding = [r for r in done if r.get("pass_normal_goals") is not None]
     if finding:
         lines += _normal_finding_lines(finding)
+    free = [r for r in done if r.get("object_at_rest") is not None]
+    if free:
+        lines += _free_object_lines(free)
     groups: dict[str, list[dict]] = {}
     for r in done:
         groups.setdefault(r["group"], []).append(r)
@@ -190,6 +195,43 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
         lines += ["", "## Failed cases", ""]
         lines += [f"- `{r['case_id']}`: {r['error']}" for r in failed]
     return "\n".join(lines) + "\n"
+
+
+def _free_object_lines(rows: list[dict]) -> list[str]:
+    """The free-object section of summary.md: how often the object stayed
+    put, per group, and the cases that moved it most."""
+    lines = [
+        "## Free objects",
+        "",
+        f"Left within {1000 * MAX_REST_DISPLACEMENT_M:g} mm and "
+        f"{MAX_REST_ROTATION_DEG:g} deg: {_rate(rows, 'object_at_rest')}. "
+        "The surface scores are against the object where it started.",
+        "",
+        "| group | n | left in place | largest displacement [mm] "
+        "| largest rotation [deg] | distance at the end [mm] |",
+        "|---|---|---|---|---|---|",
+    ]
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(r["group"], []).append(r)
+    for group, rs in groups.items():
+        moved = [r["object_max_displacement_m"] for r in rs]
+        turned = [r["object_max_rotation_deg"] for r in rs]
+        final = [r["object_final_distance_m"] for r in rs]
+        lines.append(
+            f"| {group} | {len(rs)} | {_rate(rs, 'object_at_rest')} "
+            f"| {_median_iqr(moved, '.3g', 1000)} | {_median_iqr(turned)} "
+            f"| {_median_iqr(final, '.3g', 1000)} |"
+        )
+    worst = max(rows, key=lambda r: r["object_max_displacement_m"])
+    lines += [
+        "",
+        f"Moved most: `{worst['case_id']}`, "
+        f"{1000 * worst['object_max_displacement_m']:.1f} mm and "
+        f"{worst['object_max_rotation_deg']:.1f} deg (stop: {worst['stop_reason']}).",
+        "",
+    ]
+    return lines
 
 
 def _normal_finding_lines(rows: list[dict]) -> list[str]:

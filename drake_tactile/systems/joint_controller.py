@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
@@ -76,6 +78,7 @@ class JointPdLimitForceController(LeafSystem):
         - surface_normal
         - contact_force
         - reading_valid (only with pause_on_missing_reading)
+        - push_command (only with push: [active, n_d]; the push's force limit)
         output_ports:
         - actuation
         - limit_force_state
@@ -89,6 +92,7 @@ class JointPdLimitForceController(LeafSystem):
         config: ControllerConfig,
         time_step: float,
         pause_on_missing_reading: bool = False,
+        push=None,
     ):
         super().__init__()
         self._plant = plant
@@ -120,6 +124,12 @@ class JointPdLimitForceController(LeafSystem):
             proportional_gain=config.limit_force_proportional_gain,
             cap_at_force=config.limit_force_cap_at_force,
         )
+        # During a push (push_command active) the law's limit is the push's.
+        self._push_limit = (
+            None
+            if push is None
+            else dc.replace(self._limit, force_limit=push.force_limit)
+        )
         self._dt = float(time_step)
         self._joint_wall = config.joint_limit_wall_band > 0.0
         if self._joint_wall and self._nq != self._nv:
@@ -138,6 +148,9 @@ class JointPdLimitForceController(LeafSystem):
             self.DeclareVectorInputPort("reading_valid", 1)
             if pause_on_missing_reading
             else None
+        )
+        self._push_command = (
+            None if push is None else self.DeclareVectorInputPort("push_command", 4)
         )
         # Low-pass weight of the force the law reads (1 = the raw reading).
         tau_f = float(config.limit_force_filter_time)
@@ -159,7 +172,8 @@ class JointPdLimitForceController(LeafSystem):
                 self._contact_force.ticket(),
                 self.discrete_state_ticket(self._force_state),
             }
-            | ({self._reading_valid.ticket()} if self._reading_valid else set()),
+            | ({self._reading_valid.ticket()} if self._reading_valid else set())
+            | ({self._push_command.ticket()} if self._push_command else set()),
         )
         self.DeclareStateOutputPort("limit_force_state", self._force_state)
 
@@ -169,6 +183,12 @@ class JointPdLimitForceController(LeafSystem):
             self._reading_valid.Eval(context)[0] < 0.5
         )
 
+    def _limit_now(self, context) -> LimitForceConfig:
+        """The limit-force law's settings now: the push's while it pushes."""
+        if self._push_command is not None and self._push_command.Eval(context)[0] > 0.5:
+            return self._push_limit
+        return self._limit
+
     def _update_force(self, context, discrete_state):
         if self._missing(context):
             return EventStatus.DidNothing()
@@ -176,7 +196,7 @@ class JointPdLimitForceController(LeafSystem):
         f = self._read_force(context, s)
         magnitude = float(np.sqrt(f @ f))  # np.linalg.norm, cheaper at 1 kHz
         normal = f / magnitude if magnitude > 1e-6 else s[1:4]
-        e = limit_force_update(s[0], magnitude, self._dt, self._limit)
+        e = limit_force_update(s[0], magnitude, self._dt, self._limit_now(context))
         discrete_state.get_mutable_vector(self._force_state).SetFromVector(
             np.concatenate([[e], normal, f])
         )
@@ -219,7 +239,7 @@ class JointPdLimitForceController(LeafSystem):
             # quasi-statically the contact force stays what it was.
             u_f = -(J.T @ f)
         else:
-            u_f = limit_force_torque(s[0], J, s[1:4], self._limit, force)
+            u_f = limit_force_torque(s[0], J, s[1:4], self._limit_now(context), force)
         kd = self._kd
         if self._spec.cartesian_damping is not None:
             kd = self._kd_matrix + self._spec.cartesian_damping * (J.T @ J)

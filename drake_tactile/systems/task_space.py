@@ -70,6 +70,11 @@ class TaskSpaceController(LeafSystem):
     nominal values. ``surface_normal`` is the n_F used, for the compliance
     projector (23) of the joint controller.
 
+    With ``push`` (a :class:`~drake_tactile.scenario.PushConfig`) the
+    system has a ``push_command`` input, [active, n_d (3)]: while active
+    the tasks' normal is n_d, the contact task pushes along -n_d at
+    ``push.speed`` and the tangent task holds the tip's place (no step).
+
     .. pydrake_system::
 
         name: TaskSpaceController
@@ -80,6 +85,7 @@ class TaskSpaceController(LeafSystem):
         - direction
         - contact_force
         - contact_point
+        - push_command (with push)
         output_ports:
         - desired_state
         - surface_normal
@@ -93,6 +99,7 @@ class TaskSpaceController(LeafSystem):
         config: ControllerConfig,
         approach_direction,
         contact_threshold: float = 1.0,
+        push=None,
     ):
         super().__init__()
         self._contact_threshold = float(contact_threshold)
@@ -121,6 +128,10 @@ class TaskSpaceController(LeafSystem):
         self._contact_force = self.DeclareVectorInputPort("contact_force", 3)
         # Read only with measured_normal_source "contact_point".
         self._contact_point = self.DeclareVectorInputPort("contact_point", 3)
+        self._push = push
+        self._push_command = (
+            None if push is None else self.DeclareVectorInputPort("push_command", 4)
+        )
 
         x0 = np.concatenate([spec.q_nominal, np.zeros(self._nv)])
         self._desired = self.DeclareDiscreteState(x0)
@@ -200,9 +211,16 @@ class TaskSpaceController(LeafSystem):
             n = -self._approach
             n_compliance = n
 
+        push_speed = c.push_speed
+        if self._push_command is not None:
+            command = self._push_command.Eval(context)
+            if command[0] > 0.5:  # the push: against n_d, holding the place
+                n = n_compliance = np.asarray(command[1:4], dtype=float)
+                step = np.zeros(3)
+                push_speed = self._push.speed
         tasks = [
             contact_velocity_task(
-                x, Jc, n, c.push_speed, c.push_weight, c.normal_hold_weight
+                x, Jc, n, push_speed, c.push_weight, c.normal_hold_weight
             ),
             tangent_position_task(
                 x,
