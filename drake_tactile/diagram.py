@@ -22,6 +22,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_tactile.contact_settings import multibody_plant_config, set_probe_contact
 from drake_tactile.robots.registry import get_robot
@@ -57,7 +58,8 @@ SUBSYSTEMS = (
     "monitor",
 )
 
-#: The diagram's input with a push (scenario.push): [active, n_d (3)].
+#: The source of the push command with a push (scenario.push): a
+#: ConstantVectorSource of [active, n_d (3)] whose value a run sets.
 PUSH_COMMAND = "push_command"
 
 __all__ = [
@@ -180,9 +182,15 @@ def build_exploration_diagram(
     contact_flag = _contact_flag(builder, scenario, reading)
     _wire_loop(builder, plant, loop, reading, contact_flag)
     if scenario.push.on():
-        # [active, n_d]: the run sets it when the last goal is found.
-        builder.ExportInput(loop.task_space.GetInputPort(PUSH_COMMAND), PUSH_COMMAND)
-        builder.ConnectInput(PUSH_COMMAND, loop.joint.GetInputPort(PUSH_COMMAND))
+        # [active, n_d], off: the run switches it on in its context when the
+        # last goal is found (drake_tactile.push.set_push_command).
+        command = builder.AddNamedSystem(
+            PUSH_COMMAND, ConstantVectorSource(np.zeros(4))
+        )
+        for system in (loop.task_space, loop.joint):
+            builder.Connect(
+                command.get_output_port(), system.GetInputPort(PUSH_COMMAND)
+            )
     if scenario.faults.any_on():
         _add_effort_monitor(builder, scenario, plant, spec, loop.joint)
     robot.add_systems(builder, plant, spec, handles)

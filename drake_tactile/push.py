@@ -22,6 +22,7 @@ __all__ = [
     "push_direction",
     "rotation_angle_deg",
     "run_push",
+    "set_push_command",
 ]
 
 # The Meshcat paths of the push's marks.
@@ -68,6 +69,19 @@ class PushResult:
         return dc.asdict(self)
 
 
+def set_push_command(diagram, context, desired_normal) -> None:
+    """Switches the push on against ``desired_normal`` (n_d), or off with
+    None, in ``context`` (the diagram's ``push_command`` source)."""
+    from drake_tactile.diagram import PUSH_COMMAND
+
+    source = diagram.GetSubsystemByName(PUSH_COMMAND)
+    value = source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context))
+    if desired_normal is None:
+        value.SetFromVector(np.zeros(4))
+    else:
+        value.SetFromVector(np.concatenate([[1.0], desired_normal]))
+
+
 def run_push(ex, meshcat=None) -> PushResult:
     """Pushes from where the run stands (its last goal found), stepping
     ``ex``'s simulator one plant step at a time, and returns the result.
@@ -75,15 +89,12 @@ def run_push(ex, meshcat=None) -> PushResult:
     ``ex`` is the run's exploration (:class:`drake_tactile.run._Exploration`:
     the diagram, its simulator and context, ``port(name)`` and
     ``object_coordinates()``)."""
-    from drake_tactile.diagram import PUSH_COMMAND
-
     scenario = ex.scenario
     push, dt = scenario.push, scenario.time_step
     n_d = -push_direction(scenario.strategy.desired_normals[-1])
     d = -n_d
     threshold = scenario.sensor.force_threshold
-    command = ex.diagram.GetInputPort(PUSH_COMMAND)
-    command.FixValue(ex.context, np.concatenate([[1.0], n_d]))
+    set_push_command(ex.diagram, ex.context, n_d)
     t_start = float(ex.context.get_time())
     tip0 = np.array(ex.port("tip_position"))
     pose0 = ex.object_coordinates()
@@ -113,7 +124,7 @@ def run_push(ex, meshcat=None) -> PushResult:
         if lost_for >= push.lost_contact_time - 1e-12:
             reason = "contact lost"
             break
-    command.FixValue(ex.context, np.zeros(4))
+    set_push_command(ex.diagram, ex.context, None)
     result = PushResult(
         end_reason=reason,
         commanded_distance_m=push.distance,

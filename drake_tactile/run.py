@@ -31,7 +31,6 @@ from pydrake.systems.analysis import Simulator
 
 from drake_tactile.coverage import Reach, RunCoverage, reach_of, score_run
 from drake_tactile.diagram import (
-    PUSH_COMMAND,
     build_exploration_diagram,
     free_object_body,
 )
@@ -394,8 +393,6 @@ class _Exploration:
             plant = self.diagram.GetSubsystemByName("plant")
             self.free_joint = (plant, plant.GetJointByName(FREE_JOINT))
             self.free_com = free_object_body(scenario, self.obj).com
-        if scenario.push.on():  # off until the last goal is found
-            self.diagram.GetInputPort(PUSH_COMMAND).FixValue(self.context, np.zeros(4))
 
     def object_coordinates(self):
         """A free object's six joint coordinates now, or None if welded."""

@@ -504,17 +504,21 @@ class PushConfig:
 
     During the push the contact task (11) pushes along -n_d instead of the
     GP normal at ``speed``, the tangent task holds the tip's place across
-    it (no strategy step), and the limit-force law caps the force at
-    ``force_limit`` instead of the exploration's limit (docs/controller.md,
-    section 8).
+    it (no strategy step), the joint controller adds a spring along -n_d to
+    a reference moving at ``speed`` (:mod:`drake_tactile.control.push_force`),
+    and the limit-force law caps the force at ``force_limit`` instead of
+    the exploration's limit (docs/controller.md, section 8).
     """
 
     # The commanded push distance along -n_d [m]; 0 = no push.
     distance: float = 0.0
     # The limit-force law's limit during the push [N].
     force_limit: float = 10.0
-    # The contact task's push velocity during the push [m/s].
+    # The contact task's push velocity during the push [m/s], and the
+    # reference's speed (control/push_force.py).
     speed: float = 0.05
+    # The push spring's stiffness along -n_d [N/m]: 10 N at 2 cm behind.
+    stiffness: float = 500.0
     # Contact lost for this long ends the push [s].
     lost_contact_time: float = 0.2
     # The push's time budget [s].
@@ -986,7 +990,7 @@ def _validate_push(s: Scenario) -> None:
     _nonnegative(p.distance, "push.distance")
     if not p.on():
         return
-    for key in ("force_limit", "speed", "lost_contact_time", "max_time"):
+    for key in ("force_limit", "speed", "stiffness", "lost_contact_time", "max_time"):
         _positive(getattr(p, key), f"push.{key}")
     _check(
         s.strategy.acquisition == "normal_finding",

@@ -27,6 +27,7 @@ import time
 import numpy as np
 import pytest
 from matplotlib import image as mpimg
+from meshcat_html import static_html_commands
 from pydrake.geometry import Meshcat
 
 from drake_tactile.run import STOP_BUTTON, TACTILE_LOG, run
@@ -144,12 +145,6 @@ def _assert_scene_drawn(pixels: np.ndarray) -> None:
     assert problem is None, problem
 
 
-def _commands(html: str) -> list[bytes]:
-    """The msgpack Meshcat commands StaticHtml() inlines as data: URLs."""
-    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
-    return [base64.b64decode(blob) for blob in blobs]
-
-
 def _kind(command: bytes) -> str:
     match = re.match(rb"\x83\xa4type[\xa0-\xbf]([a-z_]+)", command)
     return match.group(1).decode() if match else ""
@@ -159,7 +154,7 @@ def test_static_html_has_surface_objects_and_animation(explored):
     out, _, _ = explored
     html = (out / "meshcat.html").read_text()
     assert not re.search(r"<script[^>]+src=[\"']https?:", html), "needs the network"
-    commands = _commands(html)
+    commands = static_html_commands(html)
     objects = b"".join(c for c in commands if _kind(c) == "set_object")
     for path in (
         b"/drake_tactile/surface/0000",

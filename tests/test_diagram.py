@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import base64
 import math
-import re
 
 import numpy as np
 import pytest
+from meshcat_html import static_html_paths
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
@@ -78,6 +77,8 @@ def test_builds_every_shipped_scenario(name, tmp_path):
         expected.add("counterbalance")
     if scenario.sensor.contact_confirm_time > 0:  # the cylinder scenarios
         expected.add("contact_confirmation")
+    if scenario.push.on():
+        expected.add("push_command")
     assert subsystem_names(diagram) == expected
     assert diagram.get_name() == "drake_tactile_exploration"
 
@@ -317,14 +318,6 @@ def test_determinism(tmp_path):
 
 # ---------------------------------------------------------------------------
 # Meshcat
-
-
-def static_html_paths(html: str) -> bytes:
-    """The concatenated msgpack commands embedded in Meshcat.StaticHtml()."""
-    payloads = re.findall(
-        r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html
-    )
-    return b"".join(base64.b64decode(p) for p in payloads)
 
 
 def test_meshcat_shows_the_exploration(tmp_path):

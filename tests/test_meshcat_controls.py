@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from meshcat_html import static_html_paths
 
 from drake_tactile.run import STOP_BUTTON, TACTILE_LOG
 
@@ -211,7 +212,6 @@ def test_legend_in_the_scene_tracks_the_surface_variance():
     meshcat.StopRecording()
     meshcat.PublishRecording()
     html = meshcat.StaticHtml()
-    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
-    commands = b"".join(base64.b64decode(b) for b in blobs)
+    commands = static_html_paths(html)
     for needle in (b"/legend/bar", b"/legend/label", b"legend_label.png"):
         assert needle in commands, needle

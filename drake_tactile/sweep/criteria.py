@@ -16,6 +16,9 @@ __all__ = [
     "MAX_GOAL_ANGLE_DEG",
     "MAX_GOAL_TRAVEL_RATIO",
     "MAX_REST_DISPLACEMENT_M",
+    "MAX_PUSH_DIRECTION_DEG",
+    "MAX_PUSH_DISTANCE_ERROR",
+    "MAX_PUSH_ROTATION_DEG",
     "MAX_REST_ROTATION_DEG",
     "MIN_CONTACT_FRACTION",
     "MIN_COVERAGE",
@@ -79,6 +82,19 @@ MAX_REST_DISPLACEMENT_M = 0.005
 
 
 MAX_REST_ROTATION_DEG = 2.0
+
+
+# A push (scenario.push) passes when the object moved along -n_d within
+# this share of the commanded distance, its displacement within this angle
+# of -n_d, it turned less than this, and the largest contact force stayed
+# within MAX_FORCE_RATIO of the push's limit.
+MAX_PUSH_DISTANCE_ERROR = 0.2
+
+
+MAX_PUSH_DIRECTION_DEG = 15.0
+
+
+MAX_PUSH_ROTATION_DEG = 15.0
 
 
 # ---- reporting -------------------------------------------------------------
@@ -227,7 +243,32 @@ def case_row(case: dict, case_dir: Path, records: dict | None = None) -> dict:
         row.update(_normal_goal_figures(s["normal_goals"]))
     if s.get("object_motion"):
         row.update(_motion_figures(s["object_motion"]))
+    if s.get("push"):
+        row.update(_push_figures(s["push"]))
     return row
+
+
+def _push_figures(push: dict) -> dict:
+    """A push's columns and its pass (MAX_PUSH_* above); a push that never
+    moved a free object fails."""
+    along, angle = push.get("object_along_push_m"), push.get("direction_error_deg")
+    turned, distance = push.get("object_rotation_deg"), push["commanded_distance_m"]
+    moved = along is not None and angle is not None
+    return {
+        "push_end": push["end_reason"],
+        "push_object_along_m": along,
+        "push_direction_error_deg": angle,
+        "push_rotation_deg": turned,
+        "push_max_force_n": push["max_force_n"],
+        "push_contact_held": push["contact_held"],
+        "pass_push": bool(
+            moved
+            and abs(along - distance) <= MAX_PUSH_DISTANCE_ERROR * distance
+            and angle <= MAX_PUSH_DIRECTION_DEG
+            and turned < MAX_PUSH_ROTATION_DEG
+            and push["max_force_n"] <= MAX_FORCE_RATIO * push["force_limit_n"]
+        ),
+    }
 
 
 def _motion_figures(motion: dict) -> dict:

@@ -15,8 +15,12 @@ from drake_tactile.sweep.criteria import (
     _PLOTTED,
     CRITERIA,
     HAUSDORFF_LEVELS_M,
+    MAX_FORCE_RATIO,
     MAX_GOAL_ANGLE_DEG,
     MAX_GOAL_TRAVEL_RATIO,
+    MAX_PUSH_DIRECTION_DEG,
+    MAX_PUSH_DISTANCE_ERROR,
+    MAX_PUSH_ROTATION_DEG,
     MAX_REST_DISPLACEMENT_M,
     MAX_REST_ROTATION_DEG,
     REPORT_TRAVELS,
@@ -121,6 +125,9 @@ def _summary_markdown(name: str, rows: list[dict]) -> str:
     free = [r for r in done if r.get("object_at_rest") is not None]
     if free:
         lines += _free_object_lines(free)
+    pushed = [r for r in done if r.get("pass_push") is not None]
+    if pushed:
+        lines += _push_lines(pushed)
     groups: dict[str, list[dict]] = {}
     for r in done:
         groups.setdefault(r["group"], []).append(r)
@@ -232,6 +239,40 @@ def _free_object_lines(rows: list[dict]) -> list[str]:
         "",
     ]
     return lines
+
+
+def _push_lines(rows: list[dict]) -> list[str]:
+    """The push section of summary.md: the pass rate, the figures and the
+    cases that failed."""
+    lines = [
+        "## Push",
+        "",
+        "| criterion | pass rate |",
+        "|---|---|",
+        f"| moved within {100 * MAX_PUSH_DISTANCE_ERROR:g} % of the distance along "
+        f"-n_d, within {MAX_PUSH_DIRECTION_DEG:g} deg of -n_d, turned less than "
+        f"{MAX_PUSH_ROTATION_DEG:g} deg, force within {MAX_FORCE_RATIO:g}x the "
+        f"push's limit | {_rate(rows, 'pass_push')} |",
+        "",
+    ]
+    for key, what, spec, scale in (
+        ("push_object_along_m", "Moved along -n_d [mm]", ".3g", 1000),
+        ("push_direction_error_deg", "Angle to -n_d [deg]", ".3g", 1),
+        ("push_rotation_deg", "Rotation [deg]", ".3g", 1),
+        ("push_max_force_n", "Largest force [N]", ".3g", 1),
+    ):
+        values = [r[key] for r in rows if r[key] is not None]
+        if values:
+            lines.append(f"- {what}: {_median_iqr(values, spec, scale)}")
+    failed = [r for r in rows if not r["pass_push"]]
+    if failed:
+        lines += [
+            "",
+            "Failed: "
+            + ", ".join(f"`{r['case_id']}` ({r['push_end']})" for r in failed)
+            + ".",
+        ]
+    return [*lines, ""]
 
 
 def _normal_finding_lines(rows: list[dict]) -> list[str]:

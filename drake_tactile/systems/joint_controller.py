@@ -20,6 +20,7 @@ from drake_tactile.control.limit_force import (
     limit_force_torque,
     limit_force_update,
 )
+from drake_tactile.control.push_force import advance_push_reference, push_force
 from drake_tactile.robots.common import RobotSpec, tip_jacobian, tip_kinematics
 from drake_tactile.scenario import ControllerConfig
 
@@ -160,6 +161,12 @@ class JointPdLimitForceController(LeafSystem):
         self._force_state = self.DeclareDiscreteState(
             np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         )
+        # push_state: [pushing, the reference's progress s_ref, the tip where
+        # the push began (3)], only with a push.
+        self._push = push
+        self._push_state = (
+            None if push is None else self.DeclareDiscreteState(np.zeros(5))
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update_force)
         self.DeclareVectorOutputPort(
             "actuation",
@@ -172,6 +179,11 @@ class JointPdLimitForceController(LeafSystem):
                 self._contact_force.ticket(),
                 self.discrete_state_ticket(self._force_state),
             }
+            | (
+                {self.discrete_state_ticket(self._push_state)}
+                if self._push_state is not None
+                else set()
+            )
             | ({self._reading_valid.ticket()} if self._reading_valid else set())
             | ({self._push_command.ticket()} if self._push_command else set()),
         )
@@ -200,7 +212,51 @@ class JointPdLimitForceController(LeafSystem):
         discrete_state.get_mutable_vector(self._force_state).SetFromVector(
             np.concatenate([[e], normal, f])
         )
+        if self._push_state is not None:
+            self._update_push(context, discrete_state)
         return EventStatus.Succeeded()
+
+    def _pushing(self, context):
+        """The push direction d = -n_d while the push command is on, else None."""
+        command = self._push_command.Eval(context)
+        return -np.asarray(command[1:4]) if command[0] > 0.5 else None
+
+    def _update_push(self, context, discrete_state):
+        """Starts the push's reference at the tip, or advances it."""
+        d = self._pushing(context)
+        state = context.get_discrete_state(self._push_state).get_value().copy()
+        if d is None:
+            state[:] = 0.0
+        else:
+            q = self._robot_state.Eval(context)[: self._nq]
+            x, _ = tip_kinematics(self._plant, self._plant_context, self._tip_frame, q)
+            if state[0] < 0.5:
+                state[:] = [1.0, 0.0, *x]
+            else:
+                state[1] = advance_push_reference(
+                    state[1],
+                    float((x - state[2:5]) @ d),
+                    speed=self._push.speed,
+                    dt=self._dt,
+                    stiffness=self._push.stiffness,
+                    limit=self._push.force_limit,
+                )
+        discrete_state.get_mutable_vector(self._push_state).SetFromVector(state)
+
+    def _push_torque(self, context, q):
+        """The push spring's torque J^T f d, or None when not pushing."""
+        state = context.get_discrete_state(self._push_state).get_value()
+        d = self._pushing(context)
+        if d is None or state[0] < 0.5:
+            return None
+        x, J = tip_kinematics(self._plant, self._plant_context, self._tip_frame, q)
+        f = push_force(
+            state[1],
+            float((x - state[2:5]) @ d),
+            self._push.stiffness,
+            self._push.force_limit,
+        )
+        return J.T @ (f * d)
 
     def _read_force(self, context, s):
         """The contact force the law reads: raw, or low-passed from s[4:7]."""
@@ -266,6 +322,10 @@ class JointPdLimitForceController(LeafSystem):
                 stiffness=c.joint_limit_wall_stiffness,
                 damping=c.joint_limit_wall_damping,
             )
+        if self._push_state is not None:
+            pushed = self._push_torque(context, q)
+            if pushed is not None:
+                u_f = u_f + pushed
         tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f)
         if self._plant_damping is not None:
             tau += self._plant_damping * v  # the plant applies -D v itself
