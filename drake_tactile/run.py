@@ -77,6 +77,13 @@ SCENARIO_FILE = "scenario.yaml"
 LOOP_SAMPLES_PER_M2 = 3e4
 # The stop reason of a normal-finding run whose goals are all found.
 ALL_FOUND = "all normals found"
+# A free object's run ends when its centre of mass has dropped this far
+# below where it started [m] (off its support), or it has tilted this far
+# [deg]: the floating joint's roll-pitch-yaw meet their singularity at 90.
+OBJECT_FALL = 0.05
+OBJECT_TILT_DEG = 60.0
+OBJECT_FELL = "object fell off its support"
+OBJECT_TIPPED = "object tipped over"
 
 
 @dc.dataclass
@@ -452,6 +459,16 @@ class ObjectMotion:
         self.final_displacement = shift.tolist()
         self.final_rpy_deg = np.degrees(np.asarray(q[3:6], dtype=float)).tolist()
 
+    def stop_reason(self, q: np.ndarray) -> str | None:
+        """Why the run cannot go on with the object (the free joint's
+        coordinates ``q``): it fell off its support, or tipped over."""
+        if q[2] < -OBJECT_FALL:
+            return OBJECT_FELL
+        roll, pitch = float(q[3]), float(q[4])
+        if math.cos(roll) * math.cos(pitch) < math.cos(math.radians(OBJECT_TILT_DEG)):
+            return OBJECT_TIPPED
+        return None
+
     def summary(self) -> dict:
         return {
             "max_displacement_m": self.max_displacement_m,
@@ -481,6 +498,8 @@ class _LoopResult:
     motion: ObjectMotion | None = None
     # The push after the last goal (scenario.push), else None.
     push: PushResult | None = None
+    # Why a free object ends the run (ObjectMotion.stop_reason), else None.
+    object_stop: str | None = None
 
 
 def _nudge_schedule(scenario: Scenario, t0: float):
@@ -528,7 +547,7 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             sample, u = _tick(ex, result, seen)
             bar.update(sample.travel_m, sample.time_s, sample.n_points, u)
             log.record(sample, ex.port("gp_model"))
-            reason = _stop_rule(scenario, sample, u, meshcat)
+            reason = result.object_stop or _stop_rule(scenario, sample, u, meshcat)
             if reason == ALL_FOUND and scenario.push.on():
                 start = time.perf_counter()
                 result.push = run_push(ex, meshcat)
@@ -541,8 +560,13 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
         result.pending_error = e
         result.reason = "terminated (SIGTERM)" if str(e) == "SIGTERM" else "interrupted"
     except Exception as e:
-        result.pending_error = e
-        result.reason = f"error: {type(e).__name__}: {first_line(e)}"
+        if ex.free_joint is not None and "RpyFloatingMobilizer" in str(e):
+            # The object turned through the joint's singularity between two
+            # ticks: it has tipped over; the run ends as the rule above.
+            result.reason = OBJECT_TIPPED
+        else:
+            result.pending_error = e
+            result.reason = f"error: {type(e).__name__}: {first_line(e)}"
     finally:
         try:
             log.catch_up(ex.port("gp_model"), ex.t0 + float(context.get_time()))
@@ -596,7 +620,9 @@ def _tick(ex: _Exploration, result: _LoopResult, seen: dict):
     sample = _sample(ex, errors, u)
     result.samples.append(sample)
     if result.motion is not None:
-        result.motion.update(ex.object_coordinates())
+        q = ex.object_coordinates()
+        result.motion.update(q)
+        result.object_stop = result.motion.stop_reason(q)
     mark = (sample.travel_m, np.array(ex.port("contact_point")), sample.time_s)
     if not result.goal_marks and sample.in_contact:
         result.goal_marks.append((*mark, None))

@@ -113,7 +113,7 @@ def support_hull(V: np.ndarray, max_vertices: int = HULL_VERTICES):
     lowest one, so the hull stays inside the true one and keeps its lowest
     points on the support; Drake's contact surface between the compliant
     hull and the support costs in proportion to the hull's faces, and the
-    full hull of a 3000-triangle bowl made the plant 5x slower. Returns
+    full hull of a 3360-triangle bowl made the bare plant 4.7x slower. Returns
     ``(vertices, faces)`` with outward faces.
     """
     from scipy.spatial import ConvexHull
@@ -262,9 +262,10 @@ def add_scene(
     (:func:`free_body_inertia`) the object is not welded: it gets that
     inertia, and a second collision geometry, its convex hull, compliant
     (:data:`HULL_MODULUS`), rests on the support: a rigid mesh on the rigid
-    support would fall back to point contact, one point per pair, on which
-    a flat face rocks. The caller adds the floating joint once the robot is
-    in and filters the pairs (:func:`add_free_object_joint`). Returns the
+    support would fall back to point contact, one point per pair
+    (docs/decisions.md, "Resting objects and the push"). The caller adds the
+    floating joint once the robot is in (:func:`add_free_object_joint`) and
+    filters the pairs (:func:`filter_free_object_contact`). Returns the
     directory the generated files were written to.
     """
     friction = DEFAULT_FRICTION if friction is None else float(friction)

@@ -185,3 +185,21 @@ def test_a_floating_object_cannot_be_free():
     with pytest.raises(ScenarioError) as info:
         override_scenario(load_scenario("sphere_greedy"), ["object.free=true"])
     assert "stands on a support" in str(info.value)
+
+
+def test_a_run_ends_when_the_object_falls_off_or_tips_over():
+    from drake_tactile.run import OBJECT_FELL, OBJECT_TIPPED, ObjectMotion
+
+    motion = ObjectMotion()
+    assert motion.stop_reason(np.zeros(6)) is None
+    assert motion.stop_reason(np.array([0.3, 0, -0.04, 0, 0, 3.0])) is None
+    assert motion.stop_reason(np.array([0, 0, -0.06, 0, 0, 0])) == OBJECT_FELL
+    tilt = np.radians(59.0)
+    assert motion.stop_reason(np.array([0, 0, 0, tilt, 0, 0])) is None
+    assert motion.stop_reason(np.array([0, 0, 0, 0, np.radians(61.0), 0])) == (
+        OBJECT_TIPPED
+    )
+    # Tilted by roll and pitch together: cos(roll) cos(pitch) < cos(60 deg)
+    # (46 deg each: 0.483 < 0.5).
+    both = np.radians(46.0)
+    assert motion.stop_reason(np.array([0, 0, 0, both, both, 0])) == OBJECT_TIPPED
