@@ -91,8 +91,8 @@ def run_push(ex, meshcat=None) -> PushResult:
     ``object_coordinates()``)."""
     scenario = ex.scenario
     push, dt = scenario.push, scenario.time_step
-    n_d = -push_direction(scenario.strategy.desired_normals[-1])
-    d = -n_d
+    d = push_direction(scenario.strategy.desired_normals[-1])
+    n_d = -d
     threshold = scenario.sensor.force_threshold
     set_push_command(ex.diagram, ex.context, n_d)
     t_start = float(ex.context.get_time())

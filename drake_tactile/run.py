@@ -436,10 +436,11 @@ class _Exploration:
 
 @dc.dataclass
 class ObjectMotion:
-    """A free object's motion over a run, read at every GP tick (5 Hz): the
-    largest displacement of its centre of mass [m] and rotation [deg] from
-    where it started, and its pose at the end (the centre of mass's
-    displacement and roll, pitch, yaw from the free joint)."""
+    """A free object's motion during the exploration, read at every GP tick
+    (5 Hz): the largest displacement of its centre of mass [m] and rotation
+    [deg] from where it started, and its pose at the end (the centre of
+    mass's displacement and roll, pitch, yaw from the free joint). A push
+    after it reports its own motion (summary.push)."""
 
     max_displacement_m: float = 0.0
     max_rotation_deg: float = 0.0

@@ -1,5 +1,6 @@
 """The push after normal finding (scenario.push), run as a user runs it."""
 
+import json
 import subprocess
 import sys
 
@@ -143,3 +144,41 @@ def test_meshcat_shows_the_push_and_its_recording_replays_it(tmp_path):
         assert f"/drake/push/{name}".encode() in commands, name
     # Hidden until the push begins, in the recording's animation.
     assert b"visible" in commands
+
+
+def test_a_case_that_never_reached_its_push_fails_it(tmp_path):
+    from drake_tactile.sweep.criteria import case_row
+
+    (tmp_path / "case.json").write_text(json.dumps({"status": "done"}))
+    summary = {
+        "stop_reason": "travel budget",
+        "travel_m": 3.0,
+        "n_points": 100,
+        "contact_fraction": 0.95,
+        "max_contact_force_n": 3.1,
+        "force_limit_n": 3.0,
+        "coverage": 0.5,
+    }
+    record = {
+        "scenario": {"push": {"distance": 0.05}},
+        "samples": [],
+        "summary": summary,
+    }
+    (tmp_path / "run.json").write_text(json.dumps(record))
+    case = {
+        "case_id": "c",
+        "group": "g",
+        "object_label": "pot",
+        "strategy": "greedy",
+        "seed": 0,
+        "overrides": [],
+        "offset": [0, 0, 0],
+        "yaw": 0.0,
+        "scale": 1.0,
+    }
+    row = case_row(case, tmp_path)
+    assert row["pass_push"] is False
+    assert row["push_end"] == "no push (travel budget)"
+    record["scenario"]["push"]["distance"] = 0.0
+    (tmp_path / "run.json").write_text(json.dumps(record))
+    assert "pass_push" not in case_row(case, tmp_path)

@@ -245,7 +245,21 @@ def case_row(case: dict, case_dir: Path, records: dict | None = None) -> dict:
         row.update(_motion_figures(s["object_motion"]))
     if s.get("push"):
         row.update(_push_figures(s["push"]))
+    elif (record.get("scenario", {}).get("push") or {}).get("distance", 0) > 0:
+        # A push was asked for, but the run ended before its last goal.
+        row.update(push_end=f"no push ({s.get('stop_reason')})", pass_push=False)
+        for key in _PUSH_KEYS:
+            row[key] = None
     return row
+
+
+_PUSH_KEYS = (
+    "push_object_along_m",
+    "push_direction_error_deg",
+    "push_rotation_deg",
+    "push_max_force_n",
+    "push_contact_held",
+)
 
 
 def _push_figures(push: dict) -> dict:
