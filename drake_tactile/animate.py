@@ -92,18 +92,6 @@ def _load(run_dir: Path):
     return _scenario(run_dir), record, points, targets
 
 
-def _extraction_bounds(scenario, obj) -> np.ndarray:
-    """(2, 3) the box the run extracted its surface in: the GP's workspace
-    for a sliding run (the GP estimator's and run's final box), the object's
-    :func:`~drake_tactile.probing.probing_bounds` for a probing run."""
-    from drake_tactile.probing import probing_bounds
-    from drake_tactile.scenario import PROBING_STRATEGIES
-
-    if scenario.strategy.kind in PROBING_STRATEGIES:
-        return probing_bounds(obj)
-    return np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
-
-
 def _states(record: dict, targets: np.ndarray) -> list[tuple[int, float, float | None]]:
     """(observations, travel, time) of every model the run had from its
     first on-surface observation on, the last one all of ``targets`` at the
@@ -264,6 +252,7 @@ def animate_run(
     from drake_tactile.gpis import GPImplicitSurface
     from drake_tactile.run import SURFACE_PNG_CHORD
     from drake_tactile.scenario import scenario_object
+    from drake_tactile.show import extraction_bounds
     from drake_tactile.surface import extract_surface
 
     run_dir, out_path = Path(run_dir), Path(out_path)
@@ -272,7 +261,7 @@ def animate_run(
     scenario, record, points, targets = _load(run_dir)
     chosen = _pick_frames(_states(record, targets), frames)
     obj = scenario_object(scenario)
-    bounds = _extraction_bounds(scenario, obj)
+    bounds = extraction_bounds(scenario, obj)
     params = scenario.gp.model_params()
     meshes = []
     for n, _, _ in chosen:

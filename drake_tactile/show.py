@@ -59,6 +59,19 @@ def _serve(directory: Path, host: str):
     return server
 
 
+def extraction_bounds(scenario: Scenario, obj) -> np.ndarray:
+    """(2, 3) the box a run extracted its surface in: the GP's workspace
+    for a sliding run (the GP estimator's and the run's final box), the
+    object's :func:`~drake_tactile.probing.probing_bounds` for a probing
+    run."""
+    from drake_tactile.probing import probing_bounds
+    from drake_tactile.scenario import PROBING_STRATEGIES
+
+    if scenario.strategy.kind in PROBING_STRATEGIES:
+        return probing_bounds(obj)
+    return np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
+
+
 @dataclass(frozen=True)
 class ShownRun:
     """What :func:`show` draws, computed from a run folder alone."""
@@ -88,9 +101,10 @@ def shown_run(run_dir: str | Path) -> ShownRun:
         points, targets = data["points"], data["targets"]
     gp = GPImplicitSurface(**scenario.gp.model_params())
     gp.add(points, targets)
-    bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
-    mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
     obj = scenario_object(scenario)
+    mesh = extract_surface(
+        gp, extraction_bounds(scenario, obj), scenario.gp.surface_resolution
+    )
     V, F = obj.triangle_mesh()
     lower, upper = obj.bounds
     aside = np.array([1.3 * float(upper[0] - lower[0]) + 0.05, 0.0, 0.0])

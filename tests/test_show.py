@@ -170,3 +170,20 @@ def test_meshcat_host_on_explore_and_show(finished_run, tmp_path):
     assert explored.returncode == 0, explored.stderr
     assert "Meshcat: http://127.0.0.1:" in explored.stdout
     assert (tmp_path / "run" / "meshcat.html").exists()
+
+
+def test_a_probing_run_is_shown_with_the_surface_it_wrote(tmp_path):
+    """A probing run extracts its surface in the object's probing bounds,
+    not the workspace; show must draw that same surface."""
+    # The PR2's workspace box starts at 0.54 m, the bowl's probing box at
+    # 0.37 m: the two extractions differ.
+    scenario = load_scenario("pr2_bowl_greedy")
+    scenario.strategy.kind = "random_probing"
+    scenario.stop.max_travel = 1.0
+    run(scenario, tmp_path, progress=False)
+    V, _ = load_mesh(tmp_path / "surface.obj")
+    shown = shown_run(tmp_path)
+    assert len(shown.mesh.vertices) == len(V)
+    np.testing.assert_allclose(
+        np.sort(np.asarray(shown.mesh.vertices), axis=0), np.sort(V, axis=0), atol=1e-6
+    )
