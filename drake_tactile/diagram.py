@@ -124,6 +124,7 @@ def add_robot_in_scene(builder, scenario, *, scene_dir=None):
         scene_dir,
         contact_triangles=scenario.plant.object_contact_triangles,
         friction=scenario.object.friction,
+        probe_friction=scenario.object.probe_friction,
         free_body=free,
     )
     robot = get_robot(scenario.robot.kind)

@@ -92,13 +92,16 @@ class ObjectConfig:
     mass: float | None = None
     density: float | None = None
     # Coulomb friction of the object against its support, static = dynamic
-    # [-] (default 0.3). Against the probe Drake combines it with the
-    # probe's 0.3: 2 mu 0.3 / (mu + 0.3).
+    # [-] (default 0.3).
     friction: float | None = None
+    # Friction between the object and the probe [-], below 0.6 (Drake
+    # combines the two surfaces' as 2 a b / (a + b), and the probe's is
+    # 0.3); default Drake's combination of `friction` with the probe's.
+    probe_friction: float | None = None
 
     def params(self) -> dict:
         """The non-empty shape parameters, as keyword arguments."""
-        skip = {"shape", "free", "mass", "density", "friction"}
+        skip = {"shape", "free", "mass", "density", "friction", "probe_friction"}
         return {
             f.name: getattr(self, f.name)
             for f in dc.fields(self)
@@ -959,6 +962,14 @@ def _validate_free_object(s: Scenario, obj) -> None:
         _check(
             _is_number(o.friction) and 0 < o.friction <= 2,
             f"object.friction must be a number in (0, 2], got {o.friction}",
+        )
+    if o.probe_friction is not None:
+        from drake_tactile.robots.common import PROBE_FRICTION
+
+        _check(
+            _is_number(o.probe_friction) and 0 < o.probe_friction < 2 * PROBE_FRICTION,
+            f"object.probe_friction must be a number in (0, {2 * PROBE_FRICTION:g}) "
+            f"(twice the probe's own {PROBE_FRICTION:g}), got {o.probe_friction}",
         )
     for key in ("mass", "density"):
         value = getattr(o, key)

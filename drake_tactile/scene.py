@@ -18,7 +18,7 @@ import numpy as np
 
 from drake_tactile.geometry import write_obj
 from drake_tactile.objects import GroundTruthObject
-from drake_tactile.robots.common import make_parser
+from drake_tactile.robots.common import PROBE_FRICTION, make_parser
 
 __all__ = [
     "DEFAULT_FRICTION",
@@ -34,6 +34,7 @@ __all__ = [
     "decimated_mesh",
     "filter_free_object_contact",
     "free_body_inertia",
+    "mesh_friction_for",
     "support_hull",
 ]
 
@@ -46,6 +47,14 @@ DEFAULT_MASS = 1.0
 #: that rests on the support [Pa]: stiff enough that a 3 kg object sinks
 #: by microns.
 HULL_MODULUS = 1.0e7
+
+
+def mesh_friction_for(pair: float, probe: float = PROBE_FRICTION) -> float:
+    """The object's own friction that Drake's rule, 2 a b / (a + b),
+    combines with the probe's into ``pair`` (needs pair < 2 probe)."""
+    if not 0 < pair < 2 * probe:
+        raise ValueError(f"a pair friction of {pair} needs one below {2 * probe:g}")
+    return probe * pair / (2 * probe - pair)
 
 
 def _contact(friction: float, compliant: float | None = None) -> str:
@@ -154,6 +163,7 @@ def _object_sdf(
     contact_file: str | None = None,
     *,
     friction: float = DEFAULT_FRICTION,
+    mesh_friction: float | None = None,
     free_body: FreeBody | None = None,
 ) -> str:
     """The object's model: welded at the world's origin (its mesh is in
@@ -186,7 +196,7 @@ def _object_sdf(
       </visual>
       <collision name="collision">{geometry_pose}
         <geometry><mesh><uri>{contact_file or mesh_file}</uri></mesh></geometry>
-        {_contact(friction)}
+        {_contact(friction if mesh_friction is None else mesh_friction)}
       </collision>{hull}
     </link>
     {weld}
@@ -251,6 +261,7 @@ def add_scene(
     *,
     contact_triangles: int | None = None,
     friction: float | None = None,
+    probe_friction: float | None = None,
     free_body: FreeBody | None = None,
 ):
     """Adds the object (and a support plane if it stands on one) to the plant.
@@ -258,7 +269,10 @@ def add_scene(
     ``contact_triangles`` (the scenario's ``plant.object_contact_triangles``)
     gives the object a decimated mesh for contact while its visual keeps the
     full one. ``friction`` is the object's and its support's Coulomb
-    friction (default :data:`DEFAULT_FRICTION`). With ``free_body``
+    friction (default :data:`DEFAULT_FRICTION`); ``probe_friction``, the
+    pair's coefficient against the probe, sets the object mesh's own (which
+    touches nothing else) so that Drake's combination with the probe's
+    gives it (:func:`mesh_friction_for`). With ``free_body``
     (:func:`free_body_inertia`) the object is not welded: it gets that
     inertia, and a second collision geometry, its convex hull, compliant
     (:data:`HULL_MODULUS`), rests on the support: a rigid mesh on the rigid
@@ -287,6 +301,9 @@ def add_scene(
             "0.75 0.75 0.8 1",
             contact_file,
             friction=friction,
+            mesh_friction=None
+            if probe_friction is None
+            else mesh_friction_for(probe_friction),
             free_body=free_body,
         )
     )

@@ -203,3 +203,39 @@ def test_a_run_ends_when_the_object_falls_off_or_tips_over():
     # (46 deg each: 0.483 < 0.5).
     both = np.radians(46.0)
     assert motion.stop_reason(np.array([0, 0, 0, both, both, 0])) == OBJECT_TIPPED
+
+
+def test_probe_friction_sets_the_pair_drake_combines(tmp_path):
+    from drake_tactile.diagram import add_robot_in_scene
+    from drake_tactile.robots.common import PROBE_FRICTION
+    from drake_tactile.scene import mesh_friction_for
+
+    def combined(a, b):  # Drake's rule for two surfaces' coefficients
+        return 2 * a * b / (a + b)
+
+    for pair in (0.1, 0.3, 0.5):
+        own = mesh_friction_for(pair)
+        assert combined(own, PROBE_FRICTION) == pytest.approx(pair)
+    scenario = override_scenario(
+        load_scenario("pr2_bowl_greedy"),
+        ["object.free=true", "object.friction=0.7", "object.probe_friction=0.4"],
+    )
+    builder = DiagramBuilder()
+    plant, scene_graph, *_ = add_robot_in_scene(builder, scenario, scene_dir=tmp_path)
+    inspector = scene_graph.model_inspector()
+    frictions = {}
+    for name in ("object", "support"):
+        for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(name)):
+            props = inspector.GetProximityProperties(g)
+            mu = props.GetProperty("material", "coulomb_friction").dynamic_friction()
+            frictions[(name, inspector.GetName(g).split("::")[-1])] = mu
+    assert frictions[("object", "support_contact")] == pytest.approx(0.7)  # hull
+    assert frictions[("support", "collision")] == pytest.approx(0.7)
+    mesh = frictions[("object", "collision")]
+    assert mesh == pytest.approx(mesh_friction_for(0.4))
+    assert combined(mesh, PROBE_FRICTION) == pytest.approx(0.4)
+    with pytest.raises(ScenarioError) as info:
+        override_scenario(
+            load_scenario("pr2_bowl_greedy"), ["object.probe_friction=0.6"]
+        )
+    assert "object.probe_friction must be a number in (0, 0.6)" in str(info.value)
