@@ -501,6 +501,8 @@ class _LoopResult:
     push: PushResult | None = None
     # Why a free object ends the run (ObjectMotion.stop_reason), else None.
     object_stop: str | None = None
+    # The largest contact force before a push began (None: no push).
+    explore_max_force: float | None = None
 
 
 def _nudge_schedule(scenario: Scenario, t0: float):
@@ -550,6 +552,8 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             log.record(sample, ex.port("gp_model"))
             reason = result.object_stop or _stop_rule(scenario, sample, u, meshcat)
             if reason == ALL_FOUND and scenario.push.on():
+                # The exploration's own peak; the push reports its own.
+                result.explore_max_force = float(ex.port("max_contact_force")[0])
                 start = time.perf_counter()
                 result.push = run_push(ex, meshcat)
                 result.sim_wall += time.perf_counter() - start
@@ -750,7 +754,10 @@ def _summary(ex: _Exploration, loop: _LoopResult, final: _FinalScores) -> dict:
         "final_mean_distance_m": error("mean"),
         **(final.coverage.summary if final.coverage else {}),
         "first_contact_time_s": first_contact,
-        "max_contact_force_n": float(ex.port("max_contact_force")[0]),
+        # With a push, the exploration's peak (the push's is summary.push's).
+        "max_contact_force_n": float(ex.port("max_contact_force")[0])
+        if loop.explore_max_force is None
+        else loop.explore_max_force,
         "force_limit_n": scenario.controller.force_limit,
         "contact_fraction": (
             sum(s.in_contact for s in after) / len(after) if after else 0.0

@@ -40,6 +40,11 @@ gp:
   workspace_upper: [0.3, 0.3, 0.3]
   surface_resolution: 0.015
   surface_period: 2.0
+controller:
+  # A gentler touch before the push: 2 N, under the 2.9 N that slides a
+  # 1 kg cylinder on friction 0.3 (sweeps/push_cylinder.yaml: every object
+  # left within 5 mm and 2 deg, against 10 of 13 at 3 N).
+  force_limit: 2.0
 push:
   distance: 0.05
   force_limit: 15.0

@@ -43,6 +43,10 @@ strategy:
   z_limit: 0.56
   z_penalty: 100.0
 controller:
+  # A gentler touch before the push: 2 N, under the 2.9 N that slides a
+  # 1 kg pot on friction 0.3 (sweeps/push_pr2.yaml: 17/17 pushes against
+  # 15/17 at 3 N, where the exploration pushed two pots away).
+  force_limit: 2.0
   # pr2_bowl_greedy's gains and its options for objects it has not seen
   # (docs/controller.md section 7).
   push_speed: 0.07
