@@ -6,7 +6,7 @@ last goal is found may go on to push: the tip pushes the object at that
 point along -n_d (the last desired normal) under the push's own force
 limit, until it has gone ``push.distance`` along -n_d, lost contact for
 ``push.lost_contact_time``, or used ``push.max_time``. The diagram's
-``push_command`` input switches the controllers (docs/controller.md,
+``push_command`` source switches the controllers (docs/controller.md,
 section 8); this module steps the simulator through the push one plant
 step at a time and scores it.
 """

@@ -67,6 +67,13 @@ class JointPdLimitForceController(LeafSystem):
     presses with the force it last felt instead of pushing on blind
     (docs/reliability.md).
 
+    With ``push`` (a :class:`~drake_tactile.scenario.PushConfig`) the
+    controller has a ``push_command`` input, [active, n_d (3)]: while active
+    the limit-force law's limit is ``push.force_limit``, and the torque adds
+    J_pos^T f d along d = -n_d, a spring from the tip to a reference moving
+    at ``push.speed`` (:mod:`drake_tactile.control.push_force`; its state is
+    the reference's progress and the tip where the push began).
+
     The torque is a stateless output port of the current state, so it runs
     once per plant step with no extra delay (see drake_notes).
 
