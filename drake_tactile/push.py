@@ -82,13 +82,20 @@ def set_push_command(diagram, context, desired_normal) -> None:
         value.SetFromVector(np.concatenate([[1.0], desired_normal]))
 
 
-def run_push(ex, meshcat=None) -> PushResult:
+#: How often the push checks ``stop_check`` [plant steps].
+_CHECK_EVERY = 50
+
+
+def run_push(ex, meshcat=None, *, stop_check=None) -> PushResult:
     """Pushes from where the run stands (its last goal found), stepping
     ``ex``'s simulator one plant step at a time, and returns the result.
 
     ``ex`` is the run's exploration (:class:`drake_tactile.run._Exploration`:
     the diagram, its simulator and context, ``port(name)`` and
-    ``object_coordinates()``)."""
+    ``object_coordinates()``). ``stop_check()`` is asked every
+    :data:`_CHECK_EVERY` steps and ends the push with the reason it returns
+    (it may raise, as an interrupt does); the run's time budget
+    (``stop.max_sim_time``) ends it too."""
     scenario = ex.scenario
     push, dt = scenario.push, scenario.time_step
     d = push_direction(scenario.strategy.desired_normals[-1])
@@ -103,12 +110,24 @@ def run_push(ex, meshcat=None) -> PushResult:
     travel, peak, out_of_contact, lost_for, held = 0.0, 0.0, 0.0, 0.0, True
     reason = "time budget"
     steps = 0
+    end = min(t_start + push.max_time, scenario.stop.max_sim_time - ex.t0)
     while True:
         steps += 1
         t = t_start + steps * dt
-        if t - t_start > push.max_time + 1e-9:
+        if t > end + 1e-9:
             break
-        ex.simulator.AdvanceTo(t)
+        if stop_check is not None and steps % _CHECK_EVERY == 0:
+            stopped = stop_check()
+            if stopped is not None:
+                reason = stopped
+                break
+        try:
+            ex.simulator.AdvanceTo(t)
+        except RuntimeError as e:  # the free joint's singularity: tipped over
+            if "RpyFloatingMobilizer" not in str(e):
+                raise
+            reason = "object tipped over"
+            break
         force = float(np.linalg.norm(ex.port("contact_force")))
         peak = max(peak, force)
         if force < threshold:

@@ -77,10 +77,9 @@ SCENARIO_FILE = "scenario.yaml"
 LOOP_SAMPLES_PER_M2 = 3e4
 # The stop reason of a normal-finding run whose goals are all found.
 ALL_FOUND = "all normals found"
-# A free object's run ends when its centre of mass has dropped this far
-# below where it started [m] (off its support), or it has tilted this far
-# [deg]: the floating joint's roll-pitch-yaw meet their singularity at 90.
-OBJECT_FALL = 0.05
+# A free object's run ends when it has tilted this far [deg] (the floating
+# joint's roll-pitch-yaw meet their singularity at 90), or its centre of
+# mass has dropped below its support's top (off the support).
 OBJECT_TILT_DEG = 60.0
 OBJECT_FELL = "object fell off its support"
 OBJECT_TIPPED = "object tipped over"
@@ -395,11 +394,23 @@ class _Exploration:
         self.t0 = 0.0 if resume is None else resume.time_s
         if resume is not None:
             _continue_from(self.diagram, self.context, resume)
+        # With a push: the model as it was when the push began (the points
+        # the push touches lie on an object it moves), else None.
+        self.model_at_push = None
         self.free_joint = None
         if scenario.object.free:
             plant = self.diagram.GetSubsystemByName("plant")
             self.free_joint = (plant, plant.GetJointByName(FREE_JOINT))
             self.free_com = free_object_body(scenario, self.obj).com
+            # The centre of mass below the support's top: off the support.
+            self.fall_depth = float(self.free_com[2] - self.obj.support_height)
+
+    def model(self):
+        """The GP model the run keeps: the diagram's, or with a push the one
+        from when the push began (see ``model_at_push``)."""
+        if self.model_at_push is not None:
+            return self.model_at_push
+        return self.port("gp_model")
 
     def object_coordinates(self):
         """A free object's six joint coordinates now, or None if welded."""
@@ -460,14 +471,16 @@ class ObjectMotion:
         self.final_displacement = shift.tolist()
         self.final_rpy_deg = np.degrees(np.asarray(q[3:6], dtype=float)).tolist()
 
-    def stop_reason(self, q: np.ndarray) -> str | None:
+    def stop_reason(self, q: np.ndarray, fall_depth: float) -> str | None:
         """Why the run cannot go on with the object (the free joint's
-        coordinates ``q``): it fell off its support, or tipped over."""
-        if q[2] < -OBJECT_FALL:
-            return OBJECT_FELL
+        coordinates ``q``): it tipped over, or it fell off its support (its
+        centre of mass ``fall_depth`` [m] below where it started, the
+        support's top)."""
         roll, pitch = float(q[3]), float(q[4])
         if math.cos(roll) * math.cos(pitch) < math.cos(math.radians(OBJECT_TILT_DEG)):
             return OBJECT_TIPPED
+        if q[2] < -fall_depth:
+            return OBJECT_FELL
         return None
 
     def summary(self) -> dict:
@@ -552,10 +565,13 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             log.record(sample, ex.port("gp_model"))
             reason = result.object_stop or _stop_rule(scenario, sample, u, meshcat)
             if reason == ALL_FOUND and scenario.push.on():
-                # The exploration's own peak; the push reports its own.
+                # The exploration's own peak and model: the push reports its
+                # own force, and what it touches lies on an object it moves.
                 result.explore_max_force = float(ex.port("max_contact_force")[0])
+                log.catch_up(ex.port("gp_model"), ex.t0 + float(context.get_time()))
+                ex.model_at_push = ex.port("gp_model").copy()
                 start = time.perf_counter()
-                result.push = run_push(ex, meshcat)
+                result.push = run_push(ex, meshcat, stop_check=_push_stop(meshcat))
                 result.sim_wall += time.perf_counter() - start
                 reason = f"push: {result.push.end_reason}"
             if reason is not None:
@@ -574,7 +590,7 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             result.reason = f"error: {type(e).__name__}: {first_line(e)}"
     finally:
         try:
-            log.catch_up(ex.port("gp_model"), ex.t0 + float(context.get_time()))
+            log.catch_up(ex.model(), ex.t0 + float(context.get_time()))
         except Exception:  # a broken simulation: the log keeps what it has
             pass
         log.close()
@@ -582,6 +598,20 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             meshcat.DeleteButton(STOP_BUTTON)
     bar.close()
     return result
+
+
+def _push_stop(meshcat):
+    """What the push checks as it goes: an interrupt or SIGTERM's stop
+    request (raised as in the loop), or Meshcat's Stop button."""
+
+    def check() -> str | None:
+        if _stop_request is not None:
+            raise KeyboardInterrupt(_stop_request)
+        if meshcat is not None and meshcat.GetButtonClicks(STOP_BUTTON) > 0:
+            return "stopped by user"
+        return None
+
+    return check
 
 
 def _start_meshcat(scenario: Scenario, meshcat) -> None:
@@ -627,7 +657,7 @@ def _tick(ex: _Exploration, result: _LoopResult, seen: dict):
     if result.motion is not None:
         q = ex.object_coordinates()
         result.motion.update(q)
-        result.object_stop = result.motion.stop_reason(q)
+        result.object_stop = result.motion.stop_reason(q, ex.fall_depth)
     mark = (sample.travel_m, np.array(ex.port("contact_point")), sample.time_s)
     if not result.goal_marks and sample.in_contact:
         result.goal_marks.append((*mark, None))
@@ -690,7 +720,7 @@ class _FinalScores:
 def _final_scores(ex: _Exploration, samples: list) -> _FinalScores:
     """Scores the final model; each sample gets the coverage it had."""
     scenario = ex.scenario
-    final = _FinalScores(gp=ex.port("gp_model"), mesh=SurfaceMesh.empty())
+    final = _FinalScores(gp=ex.model(), mesh=SurfaceMesh.empty())
     bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
     try:
         if ex.port("has_surface")[0] > 0.5:

@@ -506,8 +506,8 @@ class PushConfig:
     lost for ``lost_contact_time``, or after ``max_time``.
 
     During the push the contact task (11) pushes along -n_d instead of the
-    GP normal at ``speed``, the tangent task holds the tip's place across
-    it (no strategy step), the joint controller adds a spring along -n_d to
+    GP normal at ``speed``, the tangent task gets no strategy step (it
+    only damps the tip's motion across -n_d), the joint controller adds a spring along -n_d to
     a reference moving at ``speed`` (:mod:`drake_tactile.control.push_force`),
     and the limit-force law caps the force at ``force_limit`` instead of
     the exploration's limit (docs/controller.md, section 8).
@@ -971,14 +971,30 @@ def _validate_free_object(s: Scenario, obj) -> None:
             f"object.probe_friction must be a number in (0, {2 * PROBE_FRICTION:g}) "
             f"(twice the probe's own {PROBE_FRICTION:g}), got {o.probe_friction}",
         )
-    for key in ("mass", "density"):
+    for key, (low, high) in {
+        "mass": (0.01, 1000.0),
+        "density": (10.0, 25000.0),
+    }.items():
         value = getattr(o, key)
         if value is None:
             continue
         _check(o.free, f"object.{key} is for a free object; set object.free: true")
-        _positive(value, f"object.{key}")
+        _check(
+            _is_number(value) and low <= value <= high,
+            f"object.{key} must be a number in [{low:g}, {high:g}], got {value}",
+        )
     if not o.free:
         return
+    _check(
+        s.strategy.kind not in PROBING_STRATEGIES,
+        f"object.free is for a sliding run; the {s.strategy.kind} baseline "
+        "probes a welded object without simulating it",
+    )
+    _check(
+        s.controller.compliance_mode != "cartesian",
+        "controller.compliance_mode 'cartesian' needs a stiffness on every "
+        "joint, and a free object's joint has none: use 'joint' with object.free",
+    )
     _check(
         o.mass is None or o.density is None,
         "object.mass and object.density both given; give one",
@@ -1004,9 +1020,14 @@ def _validate_push(s: Scenario) -> None:
     for key in ("force_limit", "speed", "stiffness", "lost_contact_time", "max_time"):
         _positive(getattr(p, key), f"push.{key}")
     _check(
-        s.strategy.acquisition == "normal_finding",
-        "push.distance needs strategy.acquisition normal_finding: the push "
-        "starts at the last goal found",
+        s.strategy.acquisition == "normal_finding"
+        and s.strategy.kind not in PROBING_STRATEGIES,
+        "push.distance needs a sliding run with strategy.acquisition "
+        "normal_finding: the push starts at the last goal found",
+    )
+    _check(
+        s.object.free,
+        "push.distance needs object.free: true (a welded object cannot move)",
     )
 
 

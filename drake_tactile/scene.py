@@ -69,8 +69,8 @@ def _contact(friction: float, compliant: float | None = None) -> str:
     return f"""
         <drake:proximity_properties>
           {kind}
-          <drake:mu_dynamic>{friction:g}</drake:mu_dynamic>
-          <drake:mu_static>{friction:g}</drake:mu_static>
+          <drake:mu_dynamic>{float(friction)!r}</drake:mu_dynamic>
+          <drake:mu_static>{float(friction)!r}</drake:mu_static>
           <drake:hunt_crossley_dissipation>5.0</drake:hunt_crossley_dissipation>
         </drake:proximity_properties>"""
 

@@ -4,7 +4,7 @@
 # 0.3 on the floor), where its normal is (0, -1, 0), slides 45 deg round
 # to n_d = (-1, -1, 0) and pushes the cylinder 5 cm along -n_d under a
 # 15 N limit (its friction on the floor: 5.9 N). On a round object -n_d
-# points through the axis, so the push does not turn it. run.json's
+# points through the axis, so the push hardly turns it. run.json's
 # summary.push says how far and which way it went; summary.object_motion
 # how much the exploration before it moved it.
 name: cylinder_floor_push

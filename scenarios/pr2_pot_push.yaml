@@ -3,8 +3,8 @@
 # resting free on the table, and a push at the last goal. The ball meets the
 # pot's side where the normal is about (-1, 0, 0), finds n_d1 = (-1, -1, 0)
 # and n_d2 = (0, -1, 0) as there, then pushes the pot 5 cm along -n_d2
-# (+y): -n_d points through a round object's axis, so the push does not
-# turn it. run.json's summary.push says how far and which way the pot went;
+# (+y): -n_d points through a round object's axis, so the push hardly
+# turns it. run.json's summary.push says how far and which way the pot went;
 # summary.object_motion how much the exploration before it moved it.
 name: pr2_pot_push
 seed: 0
@@ -15,7 +15,7 @@ object:
   on_support: true
   position: [0.55, -0.19, 0.59]
   # Resting free on the table: 2 kg, friction 0.5 (9.8 N to slide it, more
-  # than the exploration's 3 N limit, less than the push's).
+  # than the exploration's 2 N limit below, less than the push's).
   free: true
   mass: 2.0
   friction: 0.5

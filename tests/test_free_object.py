@@ -151,14 +151,24 @@ def test_a_welded_object_has_no_free_joint_or_motion(tmp_path):
     )
     record = run(scenario, tmp_path, progress=False)
     assert "object_motion" not in record["summary"]
-    assert FREE_JOINT == "object_free"
+    from drake_tactile.diagram import build_exploration_diagram
+
+    for free in (False, True):
+        s = override_scenario(scenario, [f"object.free={str(free).lower()}"])
+        plant = build_exploration_diagram(s, scene_dir=tmp_path / str(free))
+        plant = plant.GetSubsystemByName("plant")
+        assert plant.HasJointNamed(FREE_JOINT) == free
+        assert plant.num_positions() == plant.num_velocities()
 
 
 @pytest.mark.parametrize(
     "assignment, message",
     [
         (["object.mass=2"], "object.mass is for a free object"),
-        (["object.free=true", "object.mass=-1"], "object.mass must be a positive"),
+        (
+            ["object.free=true", "object.mass=-1"],
+            "object.mass must be a number in [0.01, 1000]",
+        ),
         (
             ["object.free=true", "object.mass=1", "object.density=500"],
             "both given",
@@ -190,52 +200,37 @@ def test_a_floating_object_cannot_be_free():
 def test_a_run_ends_when_the_object_falls_off_or_tips_over():
     from drake_tactile.run import OBJECT_FELL, OBJECT_TIPPED, ObjectMotion
 
-    motion = ObjectMotion()
-    assert motion.stop_reason(np.zeros(6)) is None
-    assert motion.stop_reason(np.array([0.3, 0, -0.04, 0, 0, 3.0])) is None
-    assert motion.stop_reason(np.array([0, 0, -0.06, 0, 0, 0])) == OBJECT_FELL
+    motion, depth = ObjectMotion(), 0.04  # the centre of mass 4 cm up
+    assert motion.stop_reason(np.zeros(6), depth) is None
+    assert motion.stop_reason(np.array([0.3, 0, -0.03, 0, 0, 3.0]), depth) is None
+    assert motion.stop_reason(np.array([0, 0, -0.05, 0, 0, 0]), depth) == OBJECT_FELL
     tilt = np.radians(59.0)
-    assert motion.stop_reason(np.array([0, 0, 0, tilt, 0, 0])) is None
-    assert motion.stop_reason(np.array([0, 0, 0, 0, np.radians(61.0), 0])) == (
-        OBJECT_TIPPED
-    )
+    assert motion.stop_reason(np.array([0, 0, 0, tilt, 0, 0]), depth) is None
+    tipped = np.array([0, 0, 0, 0, np.radians(61.0), 0])
+    assert motion.stop_reason(tipped, depth) == OBJECT_TIPPED
     # Tilted by roll and pitch together: cos(roll) cos(pitch) < cos(60 deg)
     # (46 deg each: 0.483 < 0.5).
     both = np.radians(46.0)
-    assert motion.stop_reason(np.array([0, 0, 0, both, both, 0])) == OBJECT_TIPPED
-
-
-def test_probe_friction_sets_the_pair_drake_combines(tmp_path):
-    from drake_tactile.diagram import add_robot_in_scene
-    from drake_tactile.robots.common import PROBE_FRICTION
-    from drake_tactile.scene import mesh_friction_for
-
-    def combined(a, b):  # Drake's rule for two surfaces' coefficients
-        return 2 * a * b / (a + b)
-
-    for pair in (0.1, 0.3, 0.5):
-        own = mesh_friction_for(pair)
-        assert combined(own, PROBE_FRICTION) == pytest.approx(pair)
-    scenario = override_scenario(
-        load_scenario("pr2_bowl_greedy"),
-        ["object.free=true", "object.friction=0.7", "object.probe_friction=0.4"],
+    assert motion.stop_reason(np.array([0, 0, 0, both, both, 0]), depth) == (
+        OBJECT_TIPPED
     )
-    builder = DiagramBuilder()
-    plant, scene_graph, *_ = add_robot_in_scene(builder, scenario, scene_dir=tmp_path)
-    inspector = scene_graph.model_inspector()
-    frictions = {}
-    for name in ("object", "support"):
-        for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(name)):
-            props = inspector.GetProximityProperties(g)
-            mu = props.GetProperty("material", "coulomb_friction").dynamic_friction()
-            frictions[(name, inspector.GetName(g).split("::")[-1])] = mu
-    assert frictions[("object", "support_contact")] == pytest.approx(0.7)  # hull
-    assert frictions[("support", "collision")] == pytest.approx(0.7)
-    mesh = frictions[("object", "collision")]
-    assert mesh == pytest.approx(mesh_friction_for(0.4))
-    assert combined(mesh, PROBE_FRICTION) == pytest.approx(0.4)
+    # A tall object toppled onto its support has dropped and tilted: tipped.
+    toppled = np.array([0, 0, -0.15, np.radians(90.0), 0, 0])
+    assert motion.stop_reason(toppled, 0.2) == OBJECT_TIPPED
+
+
+@pytest.mark.parametrize(
+    "assignment, message",
+    [
+        (["strategy.kind=random_probing"], "object.free is for a sliding run"),
+        (["controller.compliance_mode=cartesian"], "use 'joint' with object.free"),
+        (["object.mass=5000"], "object.mass must be a number in [0.01, 1000]"),
+        (["object.mass=null", "object.density=1e-9"], "object.density must be"),
+    ],
+)
+def test_free_object_combinations_that_cannot_work_are_refused(assignment, message):
     with pytest.raises(ScenarioError) as info:
         override_scenario(
-            load_scenario("pr2_bowl_greedy"), ["object.probe_friction=0.6"]
+            load_scenario("pr2_bowl_greedy"), ["object.free=true", *assignment]
         )
-    assert "object.probe_friction must be a number in (0, 0.6)" in str(info.value)
+    assert message in str(info.value)

@@ -67,7 +67,7 @@ def test_a_push_no_scenario_ships_moves_the_object_as_commanded(tmp_path):
     assert abs(push["object_along_push_m"] - 0.08) <= MAX_PUSH_DISTANCE_ERROR * 0.08
     assert push["direction_error_deg"] <= MAX_PUSH_DIRECTION_DEG
     assert push["object_rotation_deg"] < MAX_PUSH_ROTATION_DEG
-    # The box needs 5.9 N to slide: more than the exploration's 3 N limit.
+    # The cylinder needs 5.9 N to slide: more than the exploration's 2 N.
     assert 1.5 * 0.4 * 9.81 * 0.9 < push["max_force_n"]
     assert push["max_force_n"] <= MAX_FORCE_RATIO * push["force_limit_n"]
     assert _push_figures(push)["pass_push"]
@@ -95,6 +95,12 @@ def test_push_needs_normal_finding_and_positive_values():
     with pytest.raises(ScenarioError) as info:
         override_scenario(load_scenario("box_greedy"), ["push.distance=0.05"])
     assert "normal_finding" in str(info.value)
+    with pytest.raises(ScenarioError) as info:
+        override_scenario(
+            load_scenario("pr2_pot_push"),
+            ["object.free=false", "object.mass=null"],
+        )
+    assert "push.distance needs object.free: true" in str(info.value)
     with pytest.raises(ScenarioError) as info:
         override_scenario(load_scenario("pr2_pot_push"), ["push.force_limit=0"])
     assert "push.force_limit must be a positive number" in str(info.value)

@@ -73,7 +73,8 @@ class TaskSpaceController(LeafSystem):
     With ``push`` (a :class:`~drake_tactile.scenario.PushConfig`) the
     system has a ``push_command`` input, [active, n_d (3)]: while active
     the tasks' normal is n_d, the contact task pushes along -n_d at
-    ``push.speed`` and the tangent task holds the tip's place (no step).
+    ``push.speed`` and the tangent task gets no step (it only damps the
+    tip's motion across -n_d).
 
     .. pydrake_system::
 
