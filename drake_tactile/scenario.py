@@ -506,10 +506,11 @@ class PushConfig:
     lost for ``lost_contact_time``, or after ``max_time``.
 
     During the push the contact task (11) pushes along -n_d instead of the
-    GP normal at ``speed``, the tangent task gets no strategy step (it
-    only damps the tip's motion across -n_d), the joint controller adds a spring along -n_d to
-    a reference moving at ``speed`` (:mod:`drake_tactile.control.push_force`),
-    and the limit-force law caps the force at ``force_limit`` instead of
+    GP normal at ``speed``, the tangent task gets no strategy step (it only
+    damps the tip's motion across -n_d), the joint controller adds a spring
+    along -n_d to a reference moving at ``speed``
+    (:mod:`drake_tactile.control.push_force`), and the limit-force law caps
+    the force at ``force_limit`` instead of
     the exploration's limit (docs/controller.md, section 8).
     """
 
