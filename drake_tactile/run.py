@@ -32,7 +32,6 @@ from pydrake.systems.analysis import Simulator
 from drake_tactile.coverage import Reach, RunCoverage, reach_of, score_run
 from drake_tactile.diagram import (
     build_exploration_diagram,
-    free_object_body,
 )
 from drake_tactile.faults import nudge_moves
 from drake_tactile.gpis import GPImplicitSurface
@@ -48,7 +47,7 @@ from drake_tactile.scenario import (
     scenario_object,
     scenario_to_dict,
 )
-from drake_tactile.scene import FREE_JOINT
+from drake_tactile.scene import FREE_JOINT, FREE_START_FRAME
 from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
 from drake_tactile.systems.sensor_faults import nudge_object
 from drake_tactile.systems.visualizer import camera_pose, show_unlearned
@@ -401,7 +400,9 @@ class _Exploration:
         if scenario.object.free:
             plant = self.diagram.GetSubsystemByName("plant")
             self.free_joint = (plant, plant.GetJointByName(FREE_JOINT))
-            self.free_com = free_object_body(scenario, self.obj).com
+            # The joint's world frame sits at the starting centre of mass.
+            start = plant.GetFrameByName(FREE_START_FRAME)
+            self.free_com = start.GetFixedPoseInBodyFrame().translation()
             # The centre of mass below the support's top: off the support.
             self.fall_depth = float(self.free_com[2] - self.obj.support_height)
 

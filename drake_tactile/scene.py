@@ -24,6 +24,7 @@ __all__ = [
     "DEFAULT_FRICTION",
     "DEFAULT_MASS",
     "FREE_JOINT",
+    "FREE_START_FRAME",
     "FreeBody",
     "HULL_FILE",
     "HULL_MODULUS",
@@ -328,8 +329,10 @@ def add_scene(
 
 #: The file of a free object's support hull, beside ``object.obj``.
 HULL_FILE = "object_support_hull.obj"
-#: The name of a free object's floating joint.
+#: The name of a free object's floating joint, and of the world frame at
+#: its starting centre of mass the joint hangs from.
 FREE_JOINT = "object_free"
+FREE_START_FRAME = "object_start"
 #: The name of a free object's collision geometry that rests on the support.
 SUPPORT_CONTACT = "support_contact"
 
@@ -347,7 +350,7 @@ def add_free_object_joint(plant, free_body: FreeBody):
 
     start = plant.AddFrame(
         FixedOffsetFrame(
-            "object_start", plant.world_frame(), RigidTransform(free_body.com)
+            FREE_START_FRAME, plant.world_frame(), RigidTransform(free_body.com)
         )
     )
     body = plant.GetBodyByName("object")

@@ -127,6 +127,7 @@ def test_bad_values_are_refused_before_any_output(
             "strategy.desired_normals=[[0, 0, 0]]",
             "a desired normal must be nonzero",
         ),
+        ("pr2_pot_push", "push.speed=-1", "push.speed must be a positive"),
     ],
 )
 def test_values_wrong_for_the_scenario_are_refused(

@@ -1,8 +1,6 @@
 """The push after normal finding (scenario.push), run as a user runs it."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -104,30 +102,6 @@ def test_push_needs_normal_finding_and_positive_values():
     with pytest.raises(ScenarioError) as info:
         override_scenario(load_scenario("pr2_pot_push"), ["push.force_limit=0"])
     assert "push.force_limit must be a positive number" in str(info.value)
-
-
-def test_bad_push_value_through_the_cli_exits_2(tmp_path):
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "drake_tactile.cli",
-            "explore",
-            "--scenario",
-            "pr2_pot_push",
-            "--set",
-            "push.speed=-1",
-            "--no-meshcat",
-            "--out",
-            str(tmp_path / "out"),
-        ],
-        capture_output=True,
-        text=True,
-    )
-    assert done.returncode == 2
-    assert done.stderr.strip().count("\n") == 0
-    assert "push.speed" in done.stderr
-    assert not (tmp_path / "out").exists()
 
 
 def test_shipped_push_scenarios_name_a_push():

@@ -202,11 +202,17 @@ class JointPdLimitForceController(LeafSystem):
             self._reading_valid.Eval(context)[0] < 0.5
         )
 
-    def _limit_now(self, context) -> LimitForceConfig:
-        """The limit-force law's settings now: the push's while it pushes."""
-        if self._push_command is not None and self._push_command.Eval(context)[0] > 0.5:
-            return self._push_limit
-        return self._limit
+    def _pushing(self, context):
+        """The push direction d = -n_d while the push command is on, else
+        None (always None without a push)."""
+        if self._push_command is None:
+            return None
+        command = self._push_command.Eval(context)
+        return -np.asarray(command[1:4]) if command[0] > 0.5 else None
+
+    def _limit_for(self, d) -> LimitForceConfig:
+        """The limit-force law's settings: the push's while it pushes."""
+        return self._limit if d is None else self._push_limit
 
     def _update_force(self, context, discrete_state):
         if self._missing(context):
@@ -215,22 +221,18 @@ class JointPdLimitForceController(LeafSystem):
         f = self._read_force(context, s)
         magnitude = float(np.sqrt(f @ f))  # np.linalg.norm, cheaper at 1 kHz
         normal = f / magnitude if magnitude > 1e-6 else s[1:4]
-        e = limit_force_update(s[0], magnitude, self._dt, self._limit_now(context))
+        d = self._pushing(context)
+        e = limit_force_update(s[0], magnitude, self._dt, self._limit_for(d))
         discrete_state.get_mutable_vector(self._force_state).SetFromVector(
             np.concatenate([[e], normal, f])
         )
         if self._push_state is not None:
-            self._update_push(context, discrete_state)
+            self._update_push(context, discrete_state, d)
         return EventStatus.Succeeded()
 
-    def _pushing(self, context):
-        """The push direction d = -n_d while the push command is on, else None."""
-        command = self._push_command.Eval(context)
-        return -np.asarray(command[1:4]) if command[0] > 0.5 else None
-
-    def _update_push(self, context, discrete_state):
-        """Starts the push's reference at the tip, or advances it."""
-        d = self._pushing(context)
+    def _update_push(self, context, discrete_state, d):
+        """Starts the push's reference at the tip, or advances it (d: the
+        push direction, None when not pushing)."""
         state = context.get_discrete_state(self._push_state).get_value().copy()
         if d is None:
             state[:] = 0.0
@@ -250,13 +252,12 @@ class JointPdLimitForceController(LeafSystem):
                 )
         discrete_state.get_mutable_vector(self._push_state).SetFromVector(state)
 
-    def _push_torque(self, context, q):
-        """The push spring's torque J^T f d, or None when not pushing."""
+    def _push_torque(self, context, d, x, J):
+        """The push spring's torque J^T f d along d, or None before the push
+        state has started."""
         state = context.get_discrete_state(self._push_state).get_value()
-        d = self._pushing(context)
-        if d is None or state[0] < 0.5:
+        if state[0] < 0.5:
             return None
-        x, J = tip_kinematics(self._plant, self._plant_context, self._tip_frame, q)
         f = push_force(
             state[1],
             float((x - state[2:5]) @ d),
@@ -280,7 +281,8 @@ class JointPdLimitForceController(LeafSystem):
         if missing:
             desired = np.concatenate([q, np.zeros(self._nv)])
         plant, ctx = self._plant, self._plant_context
-        if self._wall:
+        d = self._pushing(context)
+        if self._wall or d is not None:
             x, J = tip_kinematics(plant, ctx, self._tip_frame, q)
         else:
             J = tip_jacobian(plant, ctx, self._tip_frame, q)
@@ -302,7 +304,7 @@ class JointPdLimitForceController(LeafSystem):
             # quasi-statically the contact force stays what it was.
             u_f = -(J.T @ f)
         else:
-            u_f = limit_force_torque(s[0], J, s[1:4], self._limit_now(context), force)
+            u_f = limit_force_torque(s[0], J, s[1:4], self._limit_for(d), force)
         kd = self._kd
         if self._spec.cartesian_damping is not None:
             kd = self._kd_matrix + self._spec.cartesian_damping * (J.T @ J)
@@ -329,8 +331,8 @@ class JointPdLimitForceController(LeafSystem):
                 stiffness=c.joint_limit_wall_stiffness,
                 damping=c.joint_limit_wall_damping,
             )
-        if self._push_state is not None:
-            pushed = self._push_torque(context, q)
+        if d is not None:
+            pushed = self._push_torque(context, d, x, J)
             if pushed is not None:
                 u_f = u_f + pushed
         tau = pd_torque(desired[: self._nq], q, desired[self._nq :], v, kp_hat, kd, u_f)
