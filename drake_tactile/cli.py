@@ -310,7 +310,13 @@ def _parser() -> argparse.ArgumentParser:
         )
         p.add_argument(
             "--strategy",
-            choices=["greedy", "global", "random_probing", "active_probing"],
+            choices=[
+                "greedy",
+                "global",
+                "frontier",
+                "random_probing",
+                "active_probing",
+            ],
         )
         p.add_argument("--object", help=f"{', '.join(_SHAPES)} or a .obj/.stl path")
         p.add_argument("--seed", type=int)

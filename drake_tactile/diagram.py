@@ -431,6 +431,10 @@ def system_rates(scenario: Scenario) -> dict[str, str]:
     strategy = _hz(gp.update_period)
     if scenario.strategy.kind == "global":
         strategy += f", replans every {scenario.strategy.replan_period:g} s"
+    if scenario.strategy.kind == "frontier":
+        strategy += (
+            f", checks for re-treading every {scenario.strategy.replan_period:g} s"
+        )
     return {
         "plant": f"{step} (discrete, time step {1e3 * scenario.time_step:g} ms)",
         "tactile_sensor": f"{step} (an output of the plant state)",

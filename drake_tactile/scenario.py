@@ -241,7 +241,10 @@ class GpConfig:
 class StrategyConfig:
     """Exploration strategy (section VI) and its acquisition function."""
 
-    # "greedy" (eq. 28) or "global" (eq. 29, receding horizon) sliding, or a
+    # "greedy" (eq. 28) or "global" (eq. 29, receding horizon) sliding;
+    # "frontier", the greedy step until the tip re-treads covered ground, then
+    # a path to the nearest part of the learned surface no contact has come
+    # near (strategies.FrontierStrategy; not in the paper); or a
     # point-probing baseline, "random_probing" or "active_probing" (Fig. 3e/f;
     # no closed loop: the paper's travel-cost model, drake_tactile.probing).
     kind: str = "greedy"
@@ -267,12 +270,23 @@ class StrategyConfig:
     z_limit: float | None = None
     # Penalty weight c of eq. (32) [1/m^2].
     z_penalty: float = 100.0
-    # Global strategy: length of the planned path actually followed [m].
+    # Global and frontier strategies: length of the planned path actually
+    # followed [m].
     horizon: float = 0.10
-    # Global strategy: re-plan period [s].
+    # Global and frontier strategies: re-plan period [s].
     replan_period: float = 1.0
-    # Global strategy: marching-cubes spacing of the planning mesh [m].
+    # Global and frontier strategies: marching-cubes spacing of the planning
+    # mesh [m].
     plan_resolution: float = 0.03
+    # Frontier: a contact covers the learned surface within this distance
+    # [m] (the coverage score's radius, docs/decisions.md "Coverage").
+    frontier_radius: float = 0.05
+    # Frontier: the tip re-treads covered ground when a contact older than
+    # this lies within frontier_radius of it [s].
+    frontier_recent_time: float = 5.0
+    # Frontier: a frontier target not reached within this time is given up
+    # (the learned surface there may be no surface at all) [s].
+    frontier_patience: float = 20.0
     # The variance acquisition (9) and its gradient (6) in float32 (the GP
     # model, its mean, U and the scores stay float64): about half the cost of
     # these solves past a few thousand points, ~1e-5 absolute error
@@ -560,7 +574,7 @@ class Scenario:
 
 
 _ROBOTS = ROBOT_KINDS
-_STRATEGIES = ("greedy", "global", "random_probing", "active_probing")
+_STRATEGIES = ("greedy", "global", "frontier", "random_probing", "active_probing")
 # The point-probing baselines of Fig. 3e/f (drake_tactile.probing), run under
 # the paper's travel-cost model instead of the closed loop.
 PROBING_STRATEGIES = ("random_probing", "active_probing")
@@ -850,6 +864,12 @@ def validate_scenario(s: Scenario) -> None:
         ("gp.surface_period", s.gp.surface_period),
         ("gp.surface_resolution", s.gp.surface_resolution),
         ("strategy.alpha", s.strategy.alpha),
+        ("strategy.horizon", s.strategy.horizon),
+        ("strategy.replan_period", s.strategy.replan_period),
+        ("strategy.plan_resolution", s.strategy.plan_resolution),
+        ("strategy.frontier_radius", s.strategy.frontier_radius),
+        ("strategy.frontier_recent_time", s.strategy.frontier_recent_time),
+        ("strategy.frontier_patience", s.strategy.frontier_patience),
         ("controller.force_limit", s.controller.force_limit),
         ("controller.period", s.controller.period),
         ("stop.max_travel", s.stop.max_travel),
@@ -871,6 +891,10 @@ def validate_scenario(s: Scenario) -> None:
         s.strategy.normal_feedback in ("gp", "contact"),
         "strategy.normal_feedback must be 'gp' or 'contact', got "
         f"{s.strategy.normal_feedback!r}",
+    )
+    _check(
+        s.strategy.kind != "frontier" or s.strategy.acquisition == "variance",
+        "strategy.kind frontier explores for coverage: it needs acquisition variance",
     )
     if s.strategy.acquisition == "normal_finding":
         _check(

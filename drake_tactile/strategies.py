@@ -11,6 +11,11 @@ of the acquisition on the estimated surface, with distances warped by 1/a,
 eq. (29), solved with Dijkstra on the marching-cubes mesh and followed with a
 receding horizon.
 
+Frontier (not in the paper; docs/decisions.md, "Going where it never
+touched"): the greedy step while it finds new ground, and when the tip
+re-treads ground it covered earlier, a shortest path on the learned surface
+to the nearest vertex no contact has come near (:class:`FrontierStrategy`).
+
 No pydrake import; meshes only need ``vertices`` (V, 3) and ``faces`` (F, 3).
 """
 
@@ -26,6 +31,8 @@ from scipy.spatial import cKDTree
 from drake_tactile.acquisition import Acquisition, as_points
 
 __all__ = [
+    "FrontierPlan",
+    "FrontierStrategy",
     "GlobalPlan",
     "GlobalStrategy",
     "GreedyStrategy",
@@ -40,6 +47,7 @@ __all__ = [
     "positive_weights",
     "receding_horizon",
     "tangent_basis",
+    "uncovered_vertices",
 ]
 
 # A projected gradient is "vanishing" when |P grad a| <= max(_ABS_TOL,
@@ -474,6 +482,108 @@ class GlobalStrategy:
     def horizon_path(self, gp, mesh, x0) -> np.ndarray:
         """The first ``horizon`` metres of :meth:`plan`, (j, 3)."""
         return receding_horizon(self.plan(gp, mesh, x0), self.horizon)
+
+
+# ---------------------------------------------------------------------------
+# Frontier strategy (coverage; not in the paper).
+
+
+def uncovered_vertices(vertices, contacts, radius: float) -> np.ndarray:
+    """(V,) bool: the vertices farther than ``radius`` from every contact.
+
+    The same test as the coverage score's "learned" (``coverage.py``), here
+    on the learned surface, which the robot has, instead of the true one.
+    """
+    V = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    C = np.asarray(contacts, dtype=float).reshape(-1, 3)
+    if not len(C) or not len(V):
+        return np.ones(len(V), dtype=bool)
+    distance, _ = cKDTree(C).query(V, distance_upper_bound=float(radius))
+    return ~np.isfinite(distance)
+
+
+@dc.dataclass(frozen=True)
+class FrontierPlan:
+    """One frontier path on the mesh graph.
+
+    Attributes:
+        path: (k, 3) x0 (when not at the start vertex), then the vertices
+            from the start vertex to the target.
+        target: the frontier vertex the path ends at.
+        length: the path's length on the mesh [m].
+    """
+
+    path: np.ndarray
+    target: int
+    length: float
+
+
+class FrontierStrategy:
+    """Coverage-seeking exploration on the learned surface (not in the paper).
+
+    The greedy step (28) climbs the variance (9) locally; with the
+    inverse-multiquadric kernel the variance is flat far from the data and a
+    local climb can circle over ground it has covered while a part of the
+    object stays untouched (docs/decisions.md, "Coverage"). Frontier-based
+    exploration (Yamauchi, 1997) on the learned surface: a vertex of the
+    marching-cubes mesh is a *frontier* vertex when no contact lies within
+    ``radius`` of it; :meth:`plan` gives the shortest path on the mesh graph
+    (Dijkstra with the edges' lengths, the unwarped (29)) from the vertex
+    nearest x0 to the nearest frontier vertex of its component.
+
+    Frontier vertices below ``z_limit`` (the range restriction (31)-(32))
+    and within ``radius`` of an ``avoid`` point (targets given up on) do not
+    count.
+
+    Args:
+        radius: a contact covers the surface within this distance [m].
+        z_limit: no frontier below this height [m]; None = none.
+    """
+
+    def __init__(self, *, radius: float = 0.05, z_limit: float | None = None):
+        if not np.isfinite(radius) or radius <= 0.0:
+            raise ValueError(f"radius must be finite and > 0, got {radius}")
+        self.radius = float(radius)
+        self.z_limit = None if z_limit is None else float(z_limit)
+
+    def frontier(self, vertices, contacts, avoid=None) -> np.ndarray:
+        """(V,) bool: the frontier vertices of ``vertices`` (see the class)."""
+        V = np.asarray(vertices, dtype=float).reshape(-1, 3)
+        mask = uncovered_vertices(V, contacts, self.radius)
+        if self.z_limit is not None:
+            mask &= V[:, 2] >= self.z_limit
+        if avoid is not None and len(avoid):
+            mask &= uncovered_vertices(V, avoid, self.radius)
+        return mask
+
+    def plan(self, mesh, x0, contacts, avoid=None) -> FrontierPlan | None:
+        """The path to the nearest frontier vertex, or None when the tip's
+        component of ``mesh`` has none (the learned surface is covered)."""
+        V = np.asarray(mesh.vertices, dtype=float).reshape(-1, 3)
+        if V.shape[0] == 0:
+            return None
+        x0 = _vector3(x0, "x0")
+        frontier = self.frontier(V, contacts, avoid)
+        if not np.any(frontier):
+            return None
+        W = mesh_graph_weights(mesh, np.ones(V.shape[0]))
+        start = int(cKDTree(V).query(x0)[1])
+        dist, pred = dijkstra(
+            W, directed=False, indices=start, return_predecessors=True
+        )
+        cost = np.where(frontier & np.isfinite(dist), dist, np.inf)
+        target = int(np.argmin(cost))
+        if not np.isfinite(cost[target]):
+            return None
+        vertex_path = [target]
+        while vertex_path[-1] != start:
+            vertex_path.append(int(pred[vertex_path[-1]]))
+        path = V[np.array(vertex_path[::-1], dtype=np.int64)]
+        if np.linalg.norm(x0 - path[0]) > 1e-9:
+            path = np.vstack([x0, path])
+        return FrontierPlan(
+            path=path, target=target, length=float(arc_lengths(path)[-1])
+        )
 
 
 # ---------------------------------------------------------------------------

@@ -29,6 +29,7 @@ SWEEP_DIR = Path(__file__).resolve().parents[2] / "sweeps"
 _STRATEGY_ALIASES = {
     "greedy": "greedy",
     "global": "global",
+    "frontier": "frontier",
     "random": "random_probing",
     "active": "active_probing",
     "random_probing": "random_probing",

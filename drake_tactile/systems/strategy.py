@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
@@ -13,10 +15,12 @@ from drake_tactile.acquisition import (
 )
 from drake_tactile.scenario import StrategyConfig
 from drake_tactile.strategies import (
+    FrontierStrategy,
     GlobalStrategy,
     direction_along_path,
     greedy_direction,
     normal_servo_direction,
+    receding_horizon,
 )
 from drake_tactile.surface import extract_surface
 
@@ -44,6 +48,19 @@ def make_acquisition(config: StrategyConfig, desired_normal=None):
     return base
 
 
+@dc.dataclass(frozen=True)
+class _FrontierMemory:
+    """What the frontier strategy carries from one check to the next."""
+
+    # gp.num_points at the last checks, oldest first.
+    counts: tuple[int, ...] = ()
+    # Targets given up on (never reached within the patience).
+    avoid: tuple[tuple[float, float, float], ...] = ()
+    # The current target's position, and since when it has been the target.
+    target: tuple[float, float, float] | None = None
+    since: float = 0.0
+
+
 class ExplorationStrategy(LeafSystem):
     """Outputs the exploration direction d that the controller projects (16).
 
@@ -55,6 +72,13 @@ class ExplorationStrategy(LeafSystem):
       (receding horizon); d points from the tip to the path ``alpha`` ahead.
       Where the path is used up before the next re-plan (or the target is
       where the tip already is), the greedy step fills in.
+    - ``frontier`` (not in the paper): the greedy step; every
+      ``replan_period``, when a contact older than ``frontier_recent_time``
+      lies within ``frontier_radius`` of the tip (it re-treads covered
+      ground), the path of :class:`~drake_tactile.strategies.FrontierStrategy`
+      to the nearest learned-surface vertex no contact has come near, cut
+      to ``horizon`` and followed as the global strategy's; a target not
+      reached within ``frontier_patience`` is given up.
 
     With the normal-finding acquisition (30) the desired normals are visited
     in order: a goal counts as found once a > ``converged_value`` for
@@ -114,6 +138,16 @@ class ExplorationStrategy(LeafSystem):
             ]
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 config.replan_period, 0.0, self._replan
+            )
+        if config.kind == "frontier":
+            self._frontier = FrontierStrategy(
+                radius=config.frontier_radius, z_limit=config.z_limit
+            )
+            self._memory = self.DeclareAbstractState(
+                AbstractValue.Make(_FrontierMemory())
+            )
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                config.replan_period, 0.0, self._replan_frontier
             )
         self.DeclareVectorOutputPort(
             "direction",
@@ -228,9 +262,53 @@ class ExplorationStrategy(LeafSystem):
         )
         return EventStatus.Succeeded()
 
+    def _replan_frontier(self, context, state):
+        if self._has_surface.Eval(context)[0] < 0.5:
+            return EventStatus.DidNothing()
+        config = self._config
+        gp = self._gp_model.Eval(context)
+        x = self._contact_point.Eval(context)
+        memory = context.get_abstract_state(self._memory).get_value()
+        keep = max(1, int(round(config.frontier_recent_time / config.replan_period)))
+        counts = (*memory.counts, gp.num_points)[-(keep + 1) :]
+        old = counts[0] if len(counts) > keep else 0
+        points, values = gp.points, gp.values
+        contacts = points[values == 0.0]
+        old_contacts = points[:old][values[:old] == 0.0]
+        retreading = len(old_contacts) > 0 and bool(
+            np.min(np.linalg.norm(old_contacts - x, axis=1)) < config.frontier_radius
+        )
+        path, target, since, avoid = np.zeros((0, 3)), None, 0.0, memory.avoid
+        if retreading:
+            mesh = extract_surface(
+                gp, self._workspace, float(config.plan_resolution), with_variance=False
+            )
+            plan = (
+                None
+                if mesh.is_empty
+                else self._frontier.plan(mesh, x, contacts, np.array(avoid))
+            )
+            if plan is not None:
+                now = context.get_time()
+                end = plan.path[-1]
+                same = memory.target is not None and (
+                    np.linalg.norm(end - memory.target) <= config.frontier_radius
+                )
+                target = memory.target if same else tuple(float(v) for v in end)
+                since = memory.since if same else now
+                if now - since >= config.frontier_patience - 1e-9:
+                    avoid, target = (*avoid, target), None
+                else:
+                    path = receding_horizon(plan.path, config.horizon)
+        state.get_mutable_abstract_state(self._memory).set_value(
+            _FrontierMemory(counts=counts, avoid=avoid, target=target, since=since)
+        )
+        state.get_mutable_abstract_state(self._path).set_value(path)
+        return EventStatus.Succeeded()
+
     def _calc_direction(self, context, output):
         s = context.get_discrete_state(self._state).get_value()
-        if self._config.kind == "global":
+        if self._config.kind in ("global", "frontier"):
             path = context.get_abstract_state(self._path).get_value()
             if len(path) >= 2 and int(s[4]) < self.num_goals:
                 x = self._contact_point.Eval(context)
