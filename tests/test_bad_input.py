@@ -88,6 +88,7 @@ def test_malformed_yaml_file_is_one_line_and_status_2(tmp_path):
         ("controller.force_limit=0", "controller.force_limit must be a positive"),
         ("gp.workspace_lower=[0.5, -0.45, -0.3]", "workspace_lower must be below"),
         ("strategy.kind=sideways", "unknown strategy 'sideways'"),
+        ("strategy.replan_period=0", "strategy.replan_period must be a positive"),
         ("object.size=[-0.1, 0.2, 0.2]", "bad object: box size"),
         ("object.position=[2.0, 0.0, 0.0]", "lies outside the workspace"),
         ("robot.initial_tip_position=[0.0, 0.0, 0.0]", "lies inside the object"),
@@ -128,6 +129,11 @@ def test_bad_values_are_refused_before_any_output(
             "a desired normal must be nonzero",
         ),
         ("pr2_pot_push", "push.speed=-1", "push.speed must be a positive"),
+        (
+            "sphere_normal_finding",
+            "strategy.kind=frontier",
+            "strategy.kind frontier explores for coverage: it needs acquisition",
+        ),
     ],
 )
 def test_values_wrong_for_the_scenario_are_refused(

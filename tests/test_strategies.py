@@ -1,4 +1,5 @@
-"""Tests for drake_tactile.strategies: greedy (28) and global Dijkstra (29)."""
+"""Tests for drake_tactile.strategies: greedy (28), global Dijkstra (29) and
+the coverage-seeking frontier strategy."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from scipy.sparse.csgraph import connected_components
 
 from drake_tactile.acquisition import Acquisition, VarianceAcquisition, as_points
 from drake_tactile.strategies import (
+    FrontierStrategy,
     GlobalStrategy,
     GreedyStrategy,
     arc_lengths,
@@ -24,6 +26,7 @@ from drake_tactile.strategies import (
     positive_weights,
     receding_horizon,
     tangent_basis,
+    uncovered_vertices,
 )
 
 # ---------------------------------------------------------------------------
@@ -599,3 +602,89 @@ def test_normal_servo_slides_to_the_goal_along_a_short_path(radii):
     # No geodesic at hand on the ellipsoid: against the chord (on the
     # sphere the arc is 1.03x the chord here; the servo gives 1.03x on both).
     assert travel < 1.05 * np.linalg.norm(end - start)
+
+
+# ---------------------------------------------------------------------------
+# Frontier strategy.
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_uncovered_vertices_is_the_distance_test(seed):
+    rng = np.random.default_rng(seed)
+    V = rng.uniform(-0.2, 0.2, size=(300, 3))
+    C = rng.uniform(-0.2, 0.2, size=(40, 3))
+    d = np.linalg.norm(V[:, None] - C[None], axis=2).min(axis=1)
+    np.testing.assert_array_equal(uncovered_vertices(V, C, 0.05), d > 0.05)
+    assert uncovered_vertices(V, np.zeros((0, 3)), 0.05).all()
+
+
+def _frontier_brute_force(mesh, x0, frontier):
+    """The nearest frontier vertex by path length, every simple path tried."""
+    V = mesh.vertices
+    E = mesh_edges(mesh.faces)
+    L = np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)
+    start = int(np.argmin(np.linalg.norm(V - x0, axis=1)))
+    best = (np.inf, None, None)
+    for t in np.flatnonzero(frontier):
+        cost, path = _brute_force_shortest(len(V), E.tolist(), L, start, int(t))
+        if cost < best[0]:
+            best = (cost, int(t), path)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_frontier_plan_goes_to_the_nearest_uncovered_vertex(seed):
+    rng = np.random.default_rng(seed)
+    mesh = _grid_mesh(4, 3, h=0.02)
+    V = mesh.vertices
+    # Contacts over the strip x <= 0.02, plus a few random ones elsewhere.
+    contacts = np.vstack([V[V[:, 0] <= 0.021], rng.uniform(0, 0.06, size=(2, 3))])
+    contacts[-2:, 2] = 0.0
+    strategy = FrontierStrategy(radius=0.015)
+    frontier = strategy.frontier(V, contacts)
+    assert frontier.any() and not frontier.all()
+    x0 = V[1] + np.array([0.002, 0.001, 0.0])
+    plan = strategy.plan(mesh, x0, contacts)
+    cost, target, path = _frontier_brute_force(mesh, x0, frontier)
+    assert plan.target == target
+    np.testing.assert_array_equal(plan.path[0], x0)
+    np.testing.assert_array_equal(plan.path[1:], V[path])
+    assert plan.length == pytest.approx(cost + np.linalg.norm(x0 - V[1]))
+    assert np.linalg.norm(contacts - V[target], axis=1).min() > 0.015
+
+
+def test_frontier_plan_honours_z_limit_avoid_and_full_coverage():
+    mesh = _grid_mesh(5, 2, h=0.02)
+    V = mesh.vertices
+    V[:, 2] = V[:, 0]  # a ramp: height grows with x
+    contacts = V[:2]  # the x = 0 end is covered
+    strategy = FrontierStrategy(radius=0.015)
+    near = strategy.plan(mesh, V[0], contacts)
+    assert V[near.target, 0] == pytest.approx(0.02)  # the next column
+    # Below the range restriction nothing counts: the target moves up.
+    high = FrontierStrategy(radius=0.015, z_limit=0.05).plan(mesh, V[0], contacts)
+    assert V[high.target, 0] == pytest.approx(0.06)
+    # A target given up on is not chosen again, nor its neighbours within radius.
+    avoid = V[near.target][None]
+    other = strategy.plan(mesh, V[0], contacts, avoid)
+    assert np.linalg.norm(V[other.target] - avoid[0]) > 0.015
+    # Everything covered, or an empty mesh: no plan.
+    assert strategy.plan(mesh, V[0], V) is None
+    empty = types.SimpleNamespace(vertices=np.zeros((0, 3)), faces=np.zeros((0, 3)))
+    assert strategy.plan(empty, V[0], contacts) is None
+    with pytest.raises(ValueError, match="radius"):
+        FrontierStrategy(radius=0.0)
+
+
+def test_frontier_plan_stays_in_the_tips_component():
+    m1 = _grid_mesh(3, 3)
+    m2 = _grid_mesh(3, 3, offset=(1.0, 0.0, 0.0))
+    mesh = types.SimpleNamespace(
+        vertices=np.vstack([m1.vertices, m2.vertices]),
+        faces=np.vstack([m1.faces, m2.faces + 9]),
+    )
+    strategy = FrontierStrategy(radius=0.005)
+    # The tip's island is covered; the other is not: nothing to reach.
+    assert strategy.plan(mesh, [0.0, 0.0, 0.0], m1.vertices) is None
+    plan = strategy.plan(mesh, [1.0, 0.0, 0.0], m1.vertices)
+    assert plan.target >= 9

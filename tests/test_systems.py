@@ -39,6 +39,8 @@ from drake_tactile.scenario import (
 )
 from drake_tactile.scene import add_scene
 from drake_tactile.strategies import (
+    FrontierStrategy,
+    direction_along_path,
     greedy_direction,
     normal_servo_direction,
     tangent_basis,
@@ -615,6 +617,64 @@ def test_greedy_direction_is_eq_28(single_precision):
     np.testing.assert_allclose(
         strategy.GetOutputPort("direction").Eval(context), d, atol=1e-15
     )
+
+
+def test_frontier_takes_the_greedy_step_until_it_re_treads_then_the_path():
+    # The half-seen sphere: its upper half is covered (contacts 4 cm apart),
+    # the lower half, extrapolated, is not. The tip at 45 degrees north.
+    gp = hemisphere_gp()
+    x = 0.1 * np.array([math.cos(0.3), math.sin(0.3), 1.0]) / math.sqrt(2.0)
+    x = x * 0.1 / np.linalg.norm(x)
+    config = StrategyConfig(
+        kind="frontier",
+        replan_period=1.0,
+        frontier_recent_time=1.0,
+        frontier_patience=2.0,
+    )
+    strategy, simulator, context = strategy_sim(config, gp, x)
+
+    def direction():
+        return np.array(strategy.GetOutputPort("direction").Eval(context))
+
+    variance = VarianceAcquisition(single_precision=config.single_precision)
+    greedy = greedy_direction(
+        gp.normal(x)[0], variance.gradient(gp, x)[0], config.alpha
+    )
+    # At t = 0 no contact is older than frontier_recent_time: the greedy step.
+    simulator.AdvanceTo(0.5)
+    np.testing.assert_allclose(direction(), greedy, atol=1e-15)
+    # At t = 1 s every contact is old and one lies within 5 cm of the tip:
+    # the path to the nearest vertex no contact came near, as the library
+    # plans it on the same mesh, taken alpha ahead in the tangent plane.
+    simulator.AdvanceTo(1.5)
+    mesh = extract_surface(gp, _SPHERE_WORKSPACE, 0.03, with_variance=False)
+    plan = FrontierStrategy(radius=0.05).plan(mesh, x, gp.points)
+    target = mesh.vertices[plan.target]
+    assert np.linalg.norm(gp.points - target, axis=1).min() > 0.05
+    assert target[2] < x[2] - 0.02  # down, toward the unseen half
+    d = direction_along_path(plan.path, x, config.alpha)
+    n = gp.normal(x)[0]
+    d -= (d @ n) * n
+    np.testing.assert_allclose(direction(), config.alpha * d / np.linalg.norm(d))
+    assert np.linalg.norm(direction() - greedy) > 0.01
+    # The tip never gets there: after frontier_patience (the checks at 1 and
+    # 2 s chose it, the one at 3 s gives it up) the greedy step for a tick,
+    # then a path to another target.
+    simulator.AdvanceTo(3.5)
+    np.testing.assert_allclose(direction(), greedy, atol=1e-15)
+    simulator.AdvanceTo(4.5)
+    assert np.linalg.norm(direction() - greedy) > 0.01
+    # In the uncovered half the tip finds new ground: the greedy step again.
+    south = np.array([0.0, 0.0, -0.1])
+    strategy.GetInputPort("contact_point").FixValue(context, south)
+    simulator.AdvanceTo(5.5)
+    expected = greedy_direction(
+        gp.normal(south)[0],
+        variance.gradient(gp, south)[0],
+        config.alpha,
+        previous=direction(),
+    )
+    np.testing.assert_allclose(direction(), expected, atol=1e-15)
 
 
 def test_strategy_waits_for_a_surface():
