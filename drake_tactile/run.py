@@ -48,7 +48,12 @@ from drake_tactile.scenario import (
     scenario_to_dict,
 )
 from drake_tactile.scene import FREE_JOINT, FREE_START_FRAME
-from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+from drake_tactile.surface import (
+    SurfaceMesh,
+    covered_fraction,
+    extract_surface,
+    uncertainty_measure,
+)
 from drake_tactile.systems.sensor_faults import nudge_object
 from drake_tactile.systems.visualizer import camera_pose, show_unlearned
 
@@ -76,6 +81,8 @@ SCENARIO_FILE = "scenario.yaml"
 LOOP_SAMPLES_PER_M2 = 3e4
 # The stop reason of a normal-finding run whose goals are all found.
 ALL_FOUND = "all normals found"
+# The stop reason of stop.covered_fraction.
+LEARNED_SURFACE_COVERED = "learned surface covered"
 # A free object's run ends when it has tilted this far [deg] (the floating
 # joint's roll-pitch-yaw meet their singularity at 90), or its centre of
 # mass has dropped below its support's top (off the support).
@@ -564,7 +571,9 @@ def _explore(ex: _Exploration, out: Path, meshcat, progress, resume) -> _LoopRes
             sample, u = _tick(ex, result, seen)
             bar.update(sample.travel_m, sample.time_s, sample.n_points, u)
             log.record(sample, ex.port("gp_model"))
-            reason = result.object_stop or _stop_rule(scenario, sample, u, meshcat)
+            reason = result.object_stop or _stop_rule(
+                scenario, sample, u, meshcat, seen.get("covered")
+            )
             if reason == ALL_FOUND and scenario.push.on():
                 # The exploration's own peak and model: the push reports its
                 # own force, and what it touches lies on an object it moves.
@@ -652,6 +661,8 @@ def _tick(ex: _Exploration, result: _LoopResult, seen: dict):
             start = time.perf_counter()
             errors = ex.score(mesh, samples_per_m2=LOOP_SAMPLES_PER_M2)
             result.metric_wall += time.perf_counter() - start
+            if ex.scenario.stop.covered_fraction is not None:
+                seen["covered"] = _learned_covered(ex.scenario, mesh, ex.model())
     u = _finite_or_none(ex.port("uncertainty")[0])
     sample = _sample(ex, errors, u)
     result.samples.append(sample)
@@ -666,6 +677,17 @@ def _tick(ex: _Exploration, result: _LoopResult, seen: dict):
         seen["goal"] = sample.goal_index
         result.goal_marks.append((*mark, sample.acquisition))
     return sample, u
+
+
+def _learned_covered(scenario: Scenario, mesh, gp) -> float:
+    """The share of the learned surface the robot has touched
+    (surface.covered_fraction), for ``stop.covered_fraction``."""
+    return covered_fraction(
+        mesh,
+        gp.points[gp.values == 0.0],
+        scenario.strategy.frontier_radius,
+        z_min=scenario.strategy.z_limit,
+    )
 
 
 def _sample(ex: _Exploration, errors, u) -> Sample:
@@ -687,13 +709,19 @@ def _sample(ex: _Exploration, errors, u) -> Sample:
     )
 
 
-def _stop_rule(scenario: Scenario, sample: Sample, u, meshcat) -> str | None:
+def _stop_rule(
+    scenario: Scenario, sample: Sample, u, meshcat, covered=None
+) -> str | None:
     """Why the run stops after ``sample``, or None to go on (the time
-    budget is the loop's own)."""
+    budget is the loop's own); ``covered`` is the learned surface's touched
+    share at the last extraction, when ``stop.covered_fraction`` is set."""
     if sample.travel_m >= scenario.stop.max_travel:
         return "travel budget"
     if u is not None and u < scenario.stop.min_uncertainty:
         return "uncertainty threshold"
+    limit = scenario.stop.covered_fraction
+    if limit is not None and covered is not None and covered >= limit:
+        return LEARNED_SURFACE_COVERED
     if scenario.strategy.acquisition == "normal_finding" and sample.goal_index >= len(
         scenario.strategy.desired_normals
     ):

@@ -474,6 +474,12 @@ class StopConfig:
     max_sim_time: float = 300.0
     # Uncertainty measure (8) below which the surface counts as explored [-].
     min_uncertainty: float = 0.0
+    # Stop once this share of the learned surface's area (above
+    # strategy.z_limit) lies within strategy.frontier_radius of a contact,
+    # checked at every surface extraction (surface.covered_fraction: what the
+    # robot can tell it has touched, not the true object's coverage) [-];
+    # None = off.
+    covered_fraction: float | None = None
 
 
 @dc.dataclass
@@ -891,6 +897,15 @@ def validate_scenario(s: Scenario) -> None:
         s.strategy.normal_feedback in ("gp", "contact"),
         "strategy.normal_feedback must be 'gp' or 'contact', got "
         f"{s.strategy.normal_feedback!r}",
+    )
+    _check(
+        s.stop.covered_fraction is None
+        or (
+            isinstance(s.stop.covered_fraction, (int, float))
+            and 0.0 < s.stop.covered_fraction <= 1.0
+        ),
+        "stop.covered_fraction must be in (0, 1] or null, got "
+        f"{s.stop.covered_fraction}",
     )
     _check(
         s.strategy.kind != "frontier" or s.strategy.acquisition == "variance",

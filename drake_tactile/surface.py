@@ -34,9 +34,15 @@ import dataclasses
 import math
 
 import numpy as np
+from scipy.spatial import cKDTree
 from skimage.measure import marching_cubes
 
-__all__ = ["SurfaceMesh", "extract_surface", "uncertainty_measure"]
+__all__ = [
+    "SurfaceMesh",
+    "covered_fraction",
+    "extract_surface",
+    "uncertainty_measure",
+]
 
 # Coarsest narrow-band grid spacing, as a fraction of the kernel length scale.
 _COARSE_SPACING = 0.35
@@ -122,6 +128,33 @@ def uncertainty_measure(mesh: SurfaceMesh) -> float:
     if total <= 0.0:
         return math.nan
     return float(areas @ mesh.variance[mesh.faces].mean(axis=1) / total)
+
+
+def covered_fraction(
+    mesh: SurfaceMesh, contacts, radius: float, z_min: float | None = None
+) -> float:
+    """The share of the learned surface's area within ``radius`` of a contact.
+
+    The robot's own estimate of how much of what it has learned it has
+    touched (the true object's share is ``coverage.py``'s): a face counts
+    when its centroid lies within ``radius`` of one of ``contacts`` (k, 3);
+    faces whose centroid lies below ``z_min`` (the range restriction
+    (31)-(32)) are left out. Returns nan for an empty (or zero-area) mesh.
+    """
+    if mesh.is_empty:
+        return math.nan
+    centroids = mesh.vertices[mesh.faces].mean(axis=1)
+    areas = mesh.face_areas()
+    if z_min is not None:
+        areas = np.where(centroids[:, 2] >= z_min, areas, 0.0)
+    total = areas.sum()
+    if total <= 0.0:
+        return math.nan
+    C = np.asarray(contacts, dtype=float).reshape(-1, 3)
+    if not len(C):
+        return 0.0
+    distance, _ = cKDTree(C).query(centroids, distance_upper_bound=float(radius))
+    return float(areas[np.isfinite(distance)].sum() / total)
 
 
 # --------------------------------------------------------------------- grid

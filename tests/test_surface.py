@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from drake_tactile.gpis import GPImplicitSurface
-from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+from drake_tactile.surface import (
+    SurfaceMesh,
+    covered_fraction,
+    extract_surface,
+    uncertainty_measure,
+)
 
 BOUNDS = np.array([[-0.25, -0.25, -0.25], [0.25, 0.25, 0.25]])
 
@@ -195,3 +200,35 @@ def test_surface_mesh_helpers():
 def test_bad_grid_arguments_raise(sphere_gp, bounds, resolution):
     with pytest.raises(ValueError):
         extract_surface(sphere_gp, bounds, resolution)
+
+
+def _square_mesh(n: int = 100) -> SurfaceMesh:
+    """The unit square z = 0 as 2 n^2 triangles."""
+    xs, ys = np.meshgrid(np.linspace(0, 1, n + 1), np.linspace(0, 1, n + 1))
+    V = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)])
+    idx = np.arange(V.shape[0]).reshape(n + 1, n + 1)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    return SurfaceMesh(
+        V, np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    )
+
+
+def test_covered_fraction_is_the_touched_share_of_the_area():
+    mesh = _square_mesh()
+    # Contacts every 5 mm over x <= 0.3: with a 1 cm radius the faces whose
+    # centroids lie at x <= 0.31 count, 31 % of the area (to the grid's 1 cm).
+    g = np.arange(0, 1.0001, 0.005)
+    X, Y = np.meshgrid(g[g <= 0.3 + 1e-9], g)
+    contacts = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
+    assert covered_fraction(mesh, contacts, 0.01) == pytest.approx(0.31, abs=0.01)
+    # Every contact within the radius of every face: all of it.
+    assert covered_fraction(mesh, [[0.5, 0.5, 0.0]], 1.0) == pytest.approx(1.0)
+    # Tilted so that z = x: below z_min = 0.5 nothing counts, and above it
+    # no face was touched.
+    tilted = SurfaceMesh(mesh.vertices + mesh.vertices[:, [2, 2, 0]], mesh.faces)
+    lifted = contacts + contacts[:, [2, 2, 0]]
+    assert covered_fraction(tilted, lifted, 0.01) == pytest.approx(0.31, abs=0.01)
+    assert covered_fraction(tilted, lifted, 0.01, z_min=0.5) == 0.0
+    assert covered_fraction(mesh, np.zeros((0, 3)), 0.01) == 0.0
+    assert math.isnan(covered_fraction(SurfaceMesh.empty(), contacts, 0.01))
