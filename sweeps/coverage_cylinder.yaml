@@ -1,0 +1,33 @@
+# The cylinder robot exploring for coverage (issue 32): robust_cylinder's
+# objects, placements, sizes and seeds, with the frontier strategy and a
+# run that ends once the robot has touched 95 % of what it has learned
+# (stop.covered_fraction), within 20 m. The robot knows what it knows in
+# robust_cylinder; the budget is long enough for the largest box (1.44 m²
+# at scale 1.2: a 10 cm swath needs about 14 m of travel to pass over it).
+#   drake-tactile sweep sweeps/coverage_cylinder.yaml --out out/sweeps/coverage_cylinder
+name: coverage_cylinder
+scenario: box_greedy
+set:
+  - "stop.max_travel=20.0"
+  - "stop.max_sim_time=600.0"
+  - "stop.covered_fraction=0.95"
+  - "start_jitter=0.02"
+  - "robot.initial_tip_position=[0.05, -0.6, 0.03]"
+  - "gp.workspace_lower=[-0.6, -0.6, -0.35]"
+  - "gp.workspace_upper=[0.6, 0.6, 0.35]"
+objects:
+  - {shape: box, size: [0.5, 0.5, 0.25]}
+  - {shape: sphere, radius: 0.15}
+  - {shape: cylinder, radius: 0.12, height: 0.3}
+  - {shape: ellipsoid, radii: [0.2, 0.15, 0.1]}
+  - {shape: mesh, path: ../models/objects/bent_tube.obj, position: [0.0, -0.07, 0.0]}
+placement:
+  offset_lower: [-0.05, -0.05, -0.05]
+  offset_upper: [0.05, 0.05, 0.05]
+  yaw_lower: 0.0
+  yaw_upper: 6.283185
+size:
+  scale_lower: 0.8
+  scale_upper: 1.2
+seeds: [0, 1, 2, 3, 4]
+strategies: [frontier]
