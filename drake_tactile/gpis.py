@@ -50,10 +50,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import cho_factor, solve_triangular
 from scipy.linalg.blas import dtpsv, stpsv
 
-__all__ = ["GPImplicitSurface"]
+__all__ = ["GPImplicitSurface", "fit_length_scale", "log_marginal_likelihood"]
 
 # Upper bound on kernel-matrix entries held at once per query chunk (16 MiB).
 _CHUNK_ELEMENTS = 1 << 21
@@ -581,6 +581,52 @@ class GPImplicitSurface:
             )
             out[s:e] = 3.0 * rr - (K3 @ self._b)[:, None, None] * eye
         return out
+
+
+def log_marginal_likelihood(
+    points, values, *, length_scale: float, noise_std: float, prior_mean: float
+) -> float:
+    """log p(Y | X) of the GP of eqs. (2)-(7) with kernel length scale l:
+
+        -1/2 (Y - m)^T G^-1 (Y - m) - 1/2 log |G| - n/2 log(2 pi),
+
+    G = K + sigma_n^2 I (Rasmussen and Williams, eq. 2.30). One Cholesky
+    factorisation, O(n^3): about a second at n = 3000.
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    r = np.asarray(values, dtype=float).reshape(-1) - float(prior_mean)
+    if P.shape[0] != r.shape[0]:
+        raise ValueError(f"{P.shape[0]} points but {r.shape[0]} values")
+    scale = _check_positive("length_scale", length_scale)
+    noise = _check_positive("noise_std", noise_std)
+    rel = P - P[:1] if len(P) else P
+    sq = np.einsum("ij,ij->i", rel, rel)
+    d2 = np.maximum(sq[:, None] + sq[None] - 2.0 * (rel @ rel.T), 0.0)
+    G = 1.0 / np.sqrt(d2 + scale * scale)
+    G[np.diag_indices_from(G)] += noise * noise
+    L, _ = cho_factor(G, lower=True, overwrite_a=True, check_finite=False)
+    z = solve_triangular(L, r, lower=True, check_finite=False)
+    return float(
+        -0.5 * z @ z - np.log(np.diag(L)).sum() - 0.5 * len(r) * math.log(2.0 * math.pi)
+    )
+
+
+def fit_length_scale(
+    points, values, candidates, *, noise_std: float, prior_mean: float
+) -> tuple[float, list[float]]:
+    """The length scale among ``candidates`` the data make most likely
+    (type-II maximum likelihood over a grid; the first of equal ones), and
+    each candidate's :func:`log_marginal_likelihood`."""
+    candidates = [float(c) for c in candidates]
+    if not candidates:
+        raise ValueError("fit_length_scale needs at least one candidate")
+    lml = [
+        log_marginal_likelihood(
+            points, values, length_scale=c, noise_std=noise_std, prior_mean=prior_mean
+        )
+        for c in candidates
+    ]
+    return candidates[int(np.argmax(lml))], lml
 
 
 def _column_sums_of_squares(V: np.ndarray) -> np.ndarray:

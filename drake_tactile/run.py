@@ -34,7 +34,7 @@ from drake_tactile.diagram import (
     build_exploration_diagram,
 )
 from drake_tactile.faults import nudge_moves
-from drake_tactile.gpis import GPImplicitSurface
+from drake_tactile.gpis import GPImplicitSurface, fit_length_scale
 from drake_tactile.metrics import surface_error, surface_path_length, true_normal
 from drake_tactile.probing import LIFT_COST, probing_bounds, run_point_probing
 from drake_tactile.push import PushResult, run_push
@@ -739,6 +739,9 @@ class _FinalScores:
 
     gp: object
     mesh: SurfaceMesh
+    # The final surface's length scale (gp.refit_length_scales), or the
+    # model's own.
+    length_scale: float | None = None
     uncertainty: float | None = None
     errors: object = None
     coverage: RunCoverage | None = None
@@ -746,10 +749,28 @@ class _FinalScores:
     pending_error: BaseException | None = None
 
 
+def refit_surface(scenario: Scenario, points, values, bounds):
+    """The length scale of ``gp.refit_length_scales`` the data make most
+    likely (gpis.fit_length_scale) and the surface of the GP at it over
+    ``bounds``: a run's final learned surface when the scenario has them."""
+    gp = scenario.gp
+    length_scale, _ = fit_length_scale(
+        points,
+        values,
+        gp.refit_length_scales,
+        noise_std=gp.noise_std,
+        prior_mean=gp.prior_mean,
+    )
+    model = GPImplicitSurface(**{**gp.model_params(), "length_scale": length_scale})
+    model.add(points, values)
+    return length_scale, extract_surface(model, bounds, gp.surface_resolution)
+
+
 def _final_scores(ex: _Exploration, samples: list) -> _FinalScores:
     """Scores the final model; each sample gets the coverage it had."""
     scenario = ex.scenario
     final = _FinalScores(gp=ex.model(), mesh=SurfaceMesh.empty())
+    final.length_scale = final.gp.length_scale
     bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
     try:
         if ex.port("has_surface")[0] > 0.5:
@@ -758,6 +779,11 @@ def _final_scores(ex: _Exploration, samples: list) -> _FinalScores:
             )
         if not final.mesh.is_empty:
             final.uncertainty = uncertainty_measure(final.mesh)
+        if scenario.gp.refit_length_scales and not final.mesh.is_empty:
+            final.length_scale, final.mesh = refit_surface(
+                scenario, final.gp.points, final.gp.values, bounds
+            )
+        if not final.mesh.is_empty:
             final.errors = ex.score(final.mesh)
     except Exception as e:  # keep what was learned; say what failed
         final.failures.append(f"final scoring: {type(e).__name__}: {first_line(e)}")
@@ -802,6 +828,7 @@ def _summary(ex: _Exploration, loop: _LoopResult, final: _FinalScores) -> dict:
         "final_uncertainty": _finite_or_none(final.uncertainty)
         if final.uncertainty is not None
         else None,
+        "final_length_scale_m": float(final.length_scale),
         "final_hausdorff_m": error("hausdorff"),
         # The two directions of the Hausdorff distance: how far the learned
         # surface strays from the object (estimate_to_truth) and how far
@@ -883,6 +910,10 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     gp = GPImplicitSurface(**gp_params)
     gp.add(np.asarray(result.gp.points)[:m], np.asarray(result.gp.values)[:m])
     mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
+    uncertainty = None if mesh.is_empty else uncertainty_measure(mesh)
+    length_scale = gp.length_scale
+    if scenario.gp.refit_length_scales and not mesh.is_empty:
+        length_scale, mesh = refit_surface(scenario, gp.points, gp.values, bounds)
     errors = None
     if not mesh.is_empty:
         errors = surface_error(
@@ -898,7 +929,9 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     for sample, value in zip(samples, coverage.curve, strict=True):
         sample["coverage"] = value
     wall = time.perf_counter() - start
-    summary = _probing_summary(scenario, samples, gp, mesh, errors, coverage, wall)
+    summary = _probing_summary(
+        scenario, samples, gp, (uncertainty, length_scale), errors, coverage, wall
+    )
     record = {
         "scenario": scenario_to_dict(scenario),
         "samples": samples,
@@ -930,9 +963,10 @@ def _probing_samples(result, n: int) -> list[dict]:
     ]
 
 
-def _probing_summary(scenario, samples, gp, mesh, errors, coverage, wall) -> dict:
-    """run.json's summary of a probing run; the closed loop's fields are
-    None."""
+def _probing_summary(scenario, samples, gp, final, errors, coverage, wall) -> dict:
+    """run.json's summary of a probing run (``final``: U at the end and the
+    final surface's length scale); the closed loop's fields are None."""
+    uncertainty, length_scale = final
     budget = scenario.stop.max_travel
     return {
         "stop_reason": (
@@ -944,8 +978,9 @@ def _probing_summary(scenario, samples, gp, mesh, errors, coverage, wall) -> dic
         "n_points": int(gp.num_points),
         "n_surface_points": int(np.sum(np.asarray(gp.values) == 0.0)),
         "final_uncertainty": None
-        if mesh.is_empty
-        else _finite_or_none(uncertainty_measure(mesh)),
+        if uncertainty is None
+        else _finite_or_none(uncertainty),
+        "final_length_scale_m": float(length_scale),
         "final_hausdorff_m": _finite_or_none(errors.hausdorff) if errors else None,
         "final_estimate_to_truth_m": (
             _finite_or_none(errors.estimate_to_truth) if errors else None
@@ -1133,7 +1168,7 @@ def _write_outputs(
         plot_surface(
             mesh,
             *obj.triangle_mesh(SURFACE_PNG_CHORD),
-            1.0 / gp.length_scale,
+            1.0 / (record["summary"].get("final_length_scale_m") or gp.length_scale),
             out / "surface.png",
             title=record["scenario"]["name"],
             unlearned=unlearned,

@@ -216,6 +216,14 @@ class GpConfig:
     # counts as fully free), which keeps the GP from extrapolating the steep
     # 0-to-1 step over the tip's radius into phantom walls (docs/decisions.md).
     tip_free_space_target: float = 1.0
+    # The length scales the run's final surface may take [m]: at the end
+    # the one the data make most likely (type-II maximum likelihood,
+    # gpis.fit_length_scale) is fitted to all the data and its surface is
+    # the learned surface (surface.obj and the scores); U (8) stays the
+    # exploration's, on length_scale. Empty: the final surface at
+    # length_scale, the paper (docs/decisions.md, "The final surface's
+    # length scale").
+    refit_length_scales: list[float] = dc.field(default_factory=list)
     # Period of the data-collection / GP update loop [s] (the paper: 5 Hz).
     update_period: float = 0.2
     # Period of the (slower) surface extraction and metrics [s].
@@ -882,6 +890,11 @@ def validate_scenario(s: Scenario) -> None:
         ("stop.max_sim_time", s.stop.max_sim_time),
     ]:
         _positive(value, what)
+    for value in s.gp.refit_length_scales:
+        _check(
+            _is_number(value) and value > 0,
+            f"gp.refit_length_scales must be positive numbers, got {value!r}",
+        )
     _check(
         isinstance(s.gp.tip_free_space_target, (int, float))
         and 0.0 < s.gp.tip_free_space_target <= 1.0,

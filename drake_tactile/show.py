@@ -85,6 +85,19 @@ class ShownRun:
     true_faces: np.ndarray
     aside: np.ndarray
     unlearned: np.ndarray  # reachable true points not learned, moved aside
+    length_scale: float  # the GP's, the run's final surface's (gp.refit_length_scales)
+
+
+def final_length_scale(run_dir: Path, scenario: Scenario) -> float:
+    """The length scale of a run's final surface: run.json's
+    ``final_length_scale_m``, else (a run from before it, or none written)
+    the scenario's."""
+    try:
+        record = json.loads((Path(run_dir) / "run.json").read_text())
+        value = record["summary"]["final_length_scale_m"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return scenario.gp.length_scale
+    return float(value) if value else scenario.gp.length_scale
 
 
 def shown_run(run_dir: str | Path) -> ShownRun:
@@ -99,7 +112,10 @@ def shown_run(run_dir: str | Path) -> ShownRun:
         raise FileNotFoundError(f"no data.npz in {run_dir}: the run wrote no results")
     with np.load(run_dir / "data.npz") as data:
         points, targets = data["points"], data["targets"]
-    gp = GPImplicitSurface(**scenario.gp.model_params())
+    length_scale = final_length_scale(run_dir, scenario)
+    gp = GPImplicitSurface(
+        **{**scenario.gp.model_params(), "length_scale": length_scale}
+    )
     gp.add(points, targets)
     obj = scenario_object(scenario)
     mesh = extract_surface(
@@ -112,7 +128,16 @@ def shown_run(run_dir: str | Path) -> ShownRun:
         obj, scenario_reach(scenario), points, targets, seed=scenario.seed
     )
     return ShownRun(
-        scenario, obj, mesh, points, targets, V + aside, F, aside, unlearned + aside
+        scenario,
+        obj,
+        mesh,
+        points,
+        targets,
+        V + aside,
+        F,
+        aside,
+        unlearned + aside,
+        length_scale,
     )
 
 
@@ -134,7 +159,7 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
 
     run_dir = Path(run_dir)
     shown = shown_run(run_dir)
-    scenario, mesh, aside = shown.scenario, shown.mesh, shown.aside
+    mesh, aside = shown.mesh, shown.aside
     points, targets = shown.points, shown.targets
     V, F = shown.true_vertices, shown.true_faces
     lower, upper = shown.obj.bounds
@@ -149,9 +174,7 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
             f"{PREFIX}/learned_surface",
             np.asfortranarray(mesh.vertices.T, dtype=float),
             np.asfortranarray(mesh.faces.T, dtype=np.int32),
-            np.asfortranarray(
-                variance_colors(mesh.variance, 1.0 / scenario.gp.length_scale)
-            ),
+            np.asfortranarray(variance_colors(mesh.variance, 1.0 / shown.length_scale)),
         )
     for name, target, rgba in (
         ("surface_points", 0.0, Rgba(0.1, 0.1, 0.1, 1.0)),
@@ -165,7 +188,7 @@ def show(run_dir: str | Path, *, host: str = "localhost"):
     size = float(np.max(upper - lower)) + float(aside[0])
     camera = (centre + size * np.array([0.1, -1.3, 0.8]), centre)
     meshcat.SetCameraPose(*camera)
-    prior = 1.0 / scenario.gp.length_scale
+    prior = 1.0 / shown.length_scale
     frame = legend_frame(lower, upper + aside, *camera)
     draw_variance_legend(meshcat, frame, prior)
     if not mesh.is_empty:

@@ -8,9 +8,16 @@ from sweep_cases import run_sweep_case
 
 from drake_tactile.coverage import unlearned_points
 from drake_tactile.geometry import load_mesh
+from drake_tactile.gpis import GPImplicitSurface, fit_length_scale
 from drake_tactile.run import LEARNED_SURFACE_COVERED, run, scenario_reach
 from drake_tactile.scenario import load_scenario, override_scenario, scenario_object
-from drake_tactile.surface import SurfaceMesh, covered_fraction
+from drake_tactile.show import shown_run
+from drake_tactile.surface import (
+    SurfaceMesh,
+    covered_fraction,
+    extract_surface,
+    uncertainty_measure,
+)
 
 
 @pytest.mark.slow
@@ -72,3 +79,40 @@ def test_a_run_stops_once_it_has_touched_what_it_learned(tmp_path):
     V, F = load_mesh(tmp_path / "surface.obj")
     learned = SurfaceMesh(V, F)
     assert covered_fraction(learned, contacts, scenario.strategy.frontier_radius) > 0.9
+
+
+@pytest.mark.slow
+def test_the_final_surface_takes_the_length_scale_the_data_prefer(tmp_path):
+    # The 10 cm sphere over 1.5 m with gp.refit_length_scales: the loop runs
+    # at the paper's l = 0.2 m; the final surface is the GP's at the length
+    # scale of the largest marginal likelihood, and U (8) the loop model's.
+    # (On the cylinder robot's data the fit prefers 0.2 itself, so the grid
+    # leaves it out here.)
+    grid = [0.14, 0.1, 0.05]
+    scenario = override_scenario(
+        load_scenario("sphere_greedy"),
+        ["object.radius=0.1", "stop.max_travel=1.5", f"gp.refit_length_scales={grid}"],
+    )
+    summary = run(scenario, tmp_path, progress=False)["summary"]
+    data = np.load(tmp_path / "data.npz")
+    P, y = data["points"], data["targets"]
+    best, _ = fit_length_scale(P, y, grid, noise_std=0.3, prior_mean=1.0)
+    assert summary["final_length_scale_m"] == best
+    bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
+
+    def surface(length_scale):
+        gp = GPImplicitSurface(length_scale=length_scale, noise_std=0.3)
+        gp.add(P, y)
+        return extract_surface(gp, bounds, scenario.gp.surface_resolution)
+
+    V, F = load_mesh(tmp_path / "surface.obj")
+    fitted = surface(best)
+    assert len(V) == len(fitted.vertices)
+    np.testing.assert_allclose(
+        np.sort(V, axis=0), np.sort(fitted.vertices, axis=0), atol=1e-6
+    )
+    assert summary["final_uncertainty"] == pytest.approx(
+        uncertainty_measure(surface(scenario.gp.length_scale)), rel=1e-12
+    )
+    # `drake-tactile show` draws the same surface.
+    assert len(shown_run(tmp_path).mesh.vertices) == len(V)

@@ -5,7 +5,11 @@ import copy
 import numpy as np
 import pytest
 
-from drake_tactile.gpis import GPImplicitSurface
+from drake_tactile.gpis import (
+    GPImplicitSurface,
+    fit_length_scale,
+    log_marginal_likelihood,
+)
 
 L_SCALE, NOISE, PRIOR = 0.2, 0.3, 1.0
 
@@ -433,3 +437,48 @@ def test_single_precision_leaves_the_float64_queries_alone(gp, data):
     after = gp.variance(Q), gp.variance_gradient(Q), gp.mean(Q)
     for a, b in zip(before, after, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+# ---------------------------------------------------------------------------
+# Type-II maximum likelihood of the length scale.
+
+
+def _dense_log_marginal_likelihood(P, y, length_scale, noise_std, prior_mean):
+    d2 = ((P[:, None, :] - P[None]) ** 2).sum(-1)
+    G = 1.0 / np.sqrt(d2 + length_scale**2) + noise_std**2 * np.eye(len(P))
+    r = y - prior_mean
+    _, logdet = np.linalg.slogdet(G)
+    return (
+        -0.5 * r @ np.linalg.solve(G, r)
+        - 0.5 * logdet
+        - 0.5 * len(P) * np.log(2 * np.pi)
+    )
+
+
+@pytest.mark.parametrize("length_scale", [0.05, 0.2, 0.7])
+def test_log_marginal_likelihood_is_the_closed_form(length_scale):
+    rng = np.random.default_rng(3)
+    P = rng.uniform(-0.3, 0.3, size=(60, 3))
+    y = (rng.uniform(size=60) < 0.5).astype(float)
+    value = log_marginal_likelihood(
+        P, y, length_scale=length_scale, noise_std=0.3, prior_mean=1.0
+    )
+    expected = _dense_log_marginal_likelihood(P, y, length_scale, 0.3, 1.0)
+    assert value == pytest.approx(expected, rel=1e-10)
+
+
+@pytest.mark.parametrize("true_scale", [0.06, 0.12, 0.25])
+def test_the_fitted_length_scale_is_the_one_the_data_came_from(true_scale):
+    # Data drawn from the GP prior of eq. (7) at one length scale: the fit
+    # over a grid picks it.
+    rng = np.random.default_rng(0)
+    P = rng.uniform(-0.4, 0.4, size=(400, 3))
+    d2 = ((P[:, None, :] - P[None]) ** 2).sum(-1)
+    G = 1.0 / np.sqrt(d2 + true_scale**2) + 0.3**2 * np.eye(len(P))
+    y = 1.0 + np.linalg.cholesky(G) @ rng.normal(size=len(P))
+    grid = [0.03, 0.06, 0.12, 0.25, 0.5]
+    best, lml = fit_length_scale(P, y, grid, noise_std=0.3, prior_mean=1.0)
+    assert best == true_scale
+    assert lml[grid.index(best)] == max(lml)
+    with pytest.raises(ValueError, match="at least one"):
+        fit_length_scale(P, y, [], noise_std=0.3, prior_mean=1.0)

@@ -110,6 +110,8 @@ def test_override_merges_dotted_keys_into_a_copy():
         ("strategy.horizon=0", "strategy.horizon must be a positive"),
         ("strategy.frontier_radius=-0.05", "strategy.frontier_radius must be"),
         ("strategy.frontier_patience=0", "strategy.frontier_patience must be"),
+        ("gp.refit_length_scales=[0.1, -0.2]", "gp.refit_length_scales must be"),
+        ("stop.covered_fraction=1.5", "stop.covered_fraction must be in (0, 1]"),
         ("controller.compliance_mode=cart", "unknown controller.compliance_mode"),
         ("gp.tip_free_space_target=0", "gp.tip_free_space_target"),
         ("gp.tip_free_space_target=1.5", "gp.tip_free_space_target"),
