@@ -1,16 +1,14 @@
 # The cylinder robot exploring for coverage (issue 32): robust_cylinder's
-# objects, placements, sizes and seeds, with the frontier strategy and a
-# run that ends once the robot has touched 95 % of what it has learned
-# (stop.covered_fraction), within 20 m. The robot knows what it knows in
-# robust_cylinder; the budget is long enough for the largest box (1.44 m²
-# at scale 1.2: a 10 cm swath needs about 14 m of travel to pass over it).
+# objects, placements, sizes and seeds, with the frontier strategy and 20 m
+# each. The robot knows what it knows in robust_cylinder; the budget is
+# long enough for the largest box (1.44 m² at scale 1.2: a 10 cm swath
+# needs about 14 m of travel to pass over it once).
 #   drake-tactile sweep sweeps/coverage_cylinder.yaml --out out/sweeps/coverage_cylinder
 name: coverage_cylinder
 scenario: box_greedy
 set:
   - "stop.max_travel=20.0"
   - "stop.max_sim_time=600.0"
-  - "stop.covered_fraction=0.95"
   - "start_jitter=0.02"
   - "robot.initial_tip_position=[0.05, -0.6, 0.03]"
   - "gp.workspace_lower=[-0.6, -0.6, -0.35]"

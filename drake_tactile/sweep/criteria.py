@@ -156,6 +156,7 @@ _SHAPE_KEYS = (
     "recall_2cm",
     "chamfer_m",
     "reachable_fraction",
+    "final_length_scale_m",
 )
 
 
