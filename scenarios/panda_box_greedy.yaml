@@ -55,6 +55,10 @@ gp:
   workspace_upper: [0.8, 0.3, 0.4]
   surface_resolution: 0.01
   surface_period: 2.0
+  # The final surface at the length scale the data make most likely; the
+  # exploration keeps l = 0.2 m (docs/decisions.md, "The final surface's
+  # length scale").
+  refit_length_scales: [0.2, 0.17, 0.14, 0.12, 0.1, 0.085, 0.07]
 stop:
   max_travel: 2.0
   max_sim_time: 120.0
