@@ -353,7 +353,7 @@ class ControllerConfig:
     # Which joints implicit_joint_damping moves into the plant: "all", or
     # "wrist" (roll, pitch, yaw only: the light mode is there, and the
     # arm's x, y, z damping, which realises the contact push, stays the
-    # controller's). The shipped scenarios use "all": on robust_cylinder
+    # controller's). The shipped scenarios use "all": on robust_cylinder_paper
     # "wrist" met the criteria in 46/50, "all" in 48/50 (docs/reliability.md).
     implicit_damping_joints: str = "all"
     # Compliance weight gamma of eq. (22) [-].
@@ -367,7 +367,7 @@ class ControllerConfig:
     limit_force_gain: float = 50.0
     limit_force_decay_time: float = 0.2
     # Proportional part of the limit-force law [-] (N of pull per N of excess).
-    # Judged on sweeps/robust_cylinder.yaml (50 cases, 2026-12-16): with 45
+    # Judged on sweeps/robust_cylinder_paper.yaml (50 cases, 2026-12-16): with 45
     # instead of 30, 48/50 instead of 47/50 cases met all three robustness
     # criteria, the largest force fell from 5.25 to 4.86 N (docs/results.md).
     limit_force_proportional_gain: float = 45.0

@@ -1,5 +1,5 @@
 # Faults on the cylinder robot (issue 14): box_greedy's box, placed within
-# +-3 cm and at any yaw, 5 seeds, 6 m each (as robust_cylinder), with no
+# +-3 cm and at any yaw, 5 seeds, 6 m each (as robust_cylinder_paper), with no
 # fault, each fault of docs/reliability.md alone, and all of them at once.
 # The rates (the sweep report's three criteria, plus summary.faults in each
 # run.json: time to regain contact after the push, the GP's condition

@@ -1,14 +1,18 @@
-# Robustness of the cylinder robot (issue: robust exploration): the paper_fig3
-# objects placed anywhere within +-5 cm, at any yaw, scaled 0.8-1.2, five
-# seeds, greedy and global, 6 m each. The robot knows only its workspace
-# (+-0.6 m around the origin, which holds every placement), its start 0.6 m
-# off along -y and that the object lies along +y.
+# Robustness of the cylinder robot: the paper_fig3 objects placed anywhere
+# within +-5 cm, at any yaw, scaled 0.8-1.2, five seeds, the frontier
+# strategy (docs/decisions.md, "Going where it never touched"), 20 m each.
+# The robot knows only its workspace (+-0.6 m around the origin, which holds
+# every placement), its start 0.6 m off along -y and that the object lies
+# along +y; the budget is long enough for the largest box (1.44 m² at scale
+# 1.2: a 10 cm swath needs about 14 m of travel to pass over it once).
+# sweeps/robust_cylinder_paper.yaml runs the same cases with the paper's
+# greedy and global strategies at 6 m.
 #   drake-tactile sweep sweeps/robust_cylinder.yaml --out out/sweeps/robust_cylinder
 name: robust_cylinder
 scenario: box_greedy
 set:
-  - "stop.max_travel=6.0"
-  - "stop.max_sim_time=400.0"
+  - "stop.max_travel=20.0"
+  - "stop.max_sim_time=600.0"
   - "start_jitter=0.02"
   - "robot.initial_tip_position=[0.05, -0.6, 0.03]"
   - "gp.workspace_lower=[-0.6, -0.6, -0.35]"
@@ -28,4 +32,4 @@ size:
   scale_lower: 0.8
   scale_upper: 1.2
 seeds: [0, 1, 2, 3, 4]
-strategies: [greedy, global]
+strategies: [frontier]

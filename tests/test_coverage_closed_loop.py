@@ -22,7 +22,7 @@ from drake_tactile.surface import (
 
 @pytest.mark.slow
 def test_the_frontier_strategy_reaches_what_the_greedy_left_untouched(tmp_path):
-    # robust_cylinder's cylinder_greedy_s2 (scale 0.93, turned 1.6 rad), cut
+    # robust_cylinder_paper's cylinder_greedy_s2 (scale 0.93, turned 1.6 rad), cut
     # to 4.5 m. Measured (2026-12-24): the greedy (28) covers 78 % and
     # leaves a part of the cylinder no contact came within 10 cm of; the
     # frontier strategy, the same until it re-treads (about 3.5 m), 92 %.
@@ -30,7 +30,7 @@ def test_the_frontier_strategy_reaches_what_the_greedy_left_untouched(tmp_path):
     for kind in ("greedy", "frontier"):
         out = tmp_path / kind
         scenario, summary, _ = run_sweep_case(
-            "robust_cylinder",
+            "robust_cylinder_paper",
             "cylinder_greedy_s2",
             out,
             travel=4.5,

@@ -1,7 +1,7 @@
 """Each robot in closed loop on a case no scenario ships, 1.5 m of travel.
 
 - The cylinder robot: an ellipsoid placed, turned and scaled as
-  sweeps/robust_cylinder.yaml draws it (case ellipsoid_greedy_s2: offset
+  sweeps/robust_cylinder_paper.yaml draws it (case ellipsoid_greedy_s2: offset
   (-0.4, 1.4, 2.4) cm, yaw 6.24 rad, scale 1.15).
 - The PR2 with its shipped, object-agnostic set (pr2_bowl_greedy: start,
   height limits and extraction box from the table and the arm's reach; the
@@ -19,7 +19,7 @@ from sweep_cases import run_sweep_case
 @pytest.mark.slow
 def test_cylinder_robot_on_an_unseen_placement_and_size(tmp_path):
     scenario, summary, u = run_sweep_case(
-        "robust_cylinder", "ellipsoid_greedy_s2", tmp_path
+        "robust_cylinder_paper", "ellipsoid_greedy_s2", tmp_path
     )
     limit = scenario.controller.force_limit
     # Measured (2026-12-16): contact 100 %, largest force 3.05 N, U 2.83 -> 1.31.

@@ -740,10 +740,11 @@ def test_cli_compares_two_sweeps_and_refuses_a_folder_without_one(tmp_path):
     ]
 
 
-# Expanding paper_fig3 and robust_cylinder validates 100 and 50 cases with
-# yawed ellipsoids (their bounds and signed distances are meshed), 40-50 s
-# each; both run in full in docs/results.md, so the suite leaves them out.
-_SLOW_TO_EXPAND = {"paper_fig3", "robust_cylinder"}
+# Expanding paper_fig3, robust_cylinder_paper and robust_cylinder validates
+# 100, 50 and 25 cases with yawed ellipsoids (their bounds and signed
+# distances are meshed), 20-50 s each; all three run in full in
+# docs/results.md, so the suite leaves them out.
+_SLOW_TO_EXPAND = {"paper_fig3", "robust_cylinder_paper", "robust_cylinder"}
 
 
 @pytest.mark.parametrize(
