@@ -61,6 +61,10 @@ gp:
   workspace_upper: [0.85, 0.15, 0.80]
   surface_resolution: 0.01
   surface_period: 2.0
+  # The final surface at the length scale the data make most likely; the
+  # exploration keeps l = 0.2 m (docs/decisions.md, "The final surface's
+  # length scale").
+  refit_length_scales: [0.2, 0.17, 0.14, 0.12, 0.1, 0.085, 0.07]
 stop:
   max_travel: 1.5
   max_sim_time: 120.0
