@@ -50,7 +50,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import cho_factor, solve_triangular
+from scipy.linalg import solve_triangular
 from scipy.linalg.blas import dtpsv, stpsv
 
 __all__ = ["GPImplicitSurface", "fit_length_scale", "log_marginal_likelihood"]
@@ -405,6 +405,24 @@ class GPImplicitSurface:
                 total += square.nbytes
         return int(total)
 
+    def log_marginal_likelihood(self) -> float:
+        """log p(Y | X) of the model's data (Rasmussen and Williams, eq. 2.30):
+
+            -1/2 (Y - m)^T G^-1 (Y - m) - 1/2 log |G| - n/2 log(2 pi),
+
+        from the factor G = L L^T and z = L^-1 (Y - m) the model keeps:
+        -1/2 |z|^2 - sum_i log L_ii - n/2 log(2 pi). 0 for an empty model.
+        """
+        n = self._n
+        if n == 0:
+            return 0.0
+        i = np.arange(n)
+        diagonal = self._buf.packed[i * (i + 3) // 2]  # L_ii, row-major packed
+        z = self._buf.z[:n]
+        return float(
+            -0.5 * (z @ z) - np.log(diagonal).sum() - 0.5 * n * math.log(2.0 * math.pi)
+        )
+
     def condition_number(self) -> float:
         """The 2-norm condition number of K + sigma^2 I (eq. 3's matrix):
         (largest / smallest singular value of its Cholesky factor)^2; 1.0
@@ -586,29 +604,13 @@ class GPImplicitSurface:
 def log_marginal_likelihood(
     points, values, *, length_scale: float, noise_std: float, prior_mean: float
 ) -> float:
-    """log p(Y | X) of the GP of eqs. (2)-(7) with kernel length scale l:
-
-        -1/2 (Y - m)^T G^-1 (Y - m) - 1/2 log |G| - n/2 log(2 pi),
-
-    G = K + sigma_n^2 I (Rasmussen and Williams, eq. 2.30). One Cholesky
-    factorisation, O(n^3): about a second at n = 3000.
+    """log p(Y | X) of the GP of eqs. (2)-(7) at length scale l on these data
+    (:meth:`GPImplicitSurface.log_marginal_likelihood` of the model built
+    from them): one Cholesky factorisation, O(n^3), about 0.3 s at n = 3000.
     """
-    P = np.asarray(points, dtype=float).reshape(-1, 3)
-    r = np.asarray(values, dtype=float).reshape(-1) - float(prior_mean)
-    if P.shape[0] != r.shape[0]:
-        raise ValueError(f"{P.shape[0]} points but {r.shape[0]} values")
-    scale = _check_positive("length_scale", length_scale)
-    noise = _check_positive("noise_std", noise_std)
-    rel = P - P[:1] if len(P) else P
-    sq = np.einsum("ij,ij->i", rel, rel)
-    d2 = np.maximum(sq[:, None] + sq[None] - 2.0 * (rel @ rel.T), 0.0)
-    G = 1.0 / np.sqrt(d2 + scale * scale)
-    G[np.diag_indices_from(G)] += noise * noise
-    L, _ = cho_factor(G, lower=True, overwrite_a=True, check_finite=False)
-    z = solve_triangular(L, r, lower=True, check_finite=False)
-    return float(
-        -0.5 * z @ z - np.log(np.diag(L)).sum() - 0.5 * len(r) * math.log(2.0 * math.pi)
-    )
+    model = GPImplicitSurface(length_scale, noise_std, prior_mean)
+    model.add(points, values)
+    return model.log_marginal_likelihood()
 
 
 def fit_length_scale(

@@ -741,7 +741,7 @@ class _FinalScores:
     mesh: SurfaceMesh
     # The final surface's length scale (gp.refit_length_scales), or the
     # model's own.
-    length_scale: float | None = None
+    length_scale: float
     uncertainty: float | None = None
     errors: object = None
     coverage: RunCoverage | None = None
@@ -769,8 +769,8 @@ def refit_surface(scenario: Scenario, points, values, bounds):
 def _final_scores(ex: _Exploration, samples: list) -> _FinalScores:
     """Scores the final model; each sample gets the coverage it had."""
     scenario = ex.scenario
-    final = _FinalScores(gp=ex.model(), mesh=SurfaceMesh.empty())
-    final.length_scale = final.gp.length_scale
+    gp = ex.model()
+    final = _FinalScores(gp=gp, mesh=SurfaceMesh.empty(), length_scale=gp.length_scale)
     bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
     try:
         if ex.port("has_surface")[0] > 0.5:

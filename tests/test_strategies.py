@@ -345,13 +345,19 @@ def test_global_plan_prefers_high_acquisition_detour():
     assert len(d.path) == len(d.vertex_path)
 
 
-def test_global_plan_stays_in_start_component():
+def _two_islands():
+    """Two 3 x 3 grid meshes 1 m apart as one mesh: vertices 0-8 and 9-17."""
     m1 = _grid_mesh(3, 3)
     m2 = _grid_mesh(3, 3, offset=(1.0, 0.0, 0.0))
     mesh = types.SimpleNamespace(
         vertices=np.vstack([m1.vertices, m2.vertices]),
         faces=np.vstack([m1.faces, m2.faces + 9]),
     )
+    return mesh, m1
+
+
+def test_global_plan_stays_in_start_component():
+    mesh, _ = _two_islands()
     a = np.full(18, 0.5)
     a[4] = 0.9  # best vertex of the start's island
     a[13] = 10.0  # global maximum on the other island
@@ -677,12 +683,7 @@ def test_frontier_plan_honours_z_limit_avoid_and_full_coverage():
 
 
 def test_frontier_plan_stays_in_the_tips_component():
-    m1 = _grid_mesh(3, 3)
-    m2 = _grid_mesh(3, 3, offset=(1.0, 0.0, 0.0))
-    mesh = types.SimpleNamespace(
-        vertices=np.vstack([m1.vertices, m2.vertices]),
-        faces=np.vstack([m1.faces, m2.faces + 9]),
-    )
+    mesh, m1 = _two_islands()
     strategy = FrontierStrategy(radius=0.005)
     # The tip's island is covered; the other is not: nothing to reach.
     assert strategy.plan(mesh, [0.0, 0.0, 0.0], m1.vertices) is None
