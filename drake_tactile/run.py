@@ -46,12 +46,13 @@ from drake_tactile.scenario import (
     load_scenario,
     scenario_object,
     scenario_to_dict,
+    touched_part_radius,
 )
 from drake_tactile.scene import FREE_JOINT, FREE_START_FRAME
 from drake_tactile.surface import (
     SurfaceMesh,
     covered_fraction,
-    extract_surface,
+    learned_surface,
     uncertainty_measure,
 )
 from drake_tactile.systems.sensor_faults import nudge_object
@@ -751,8 +752,9 @@ class _FinalScores:
 
 def refit_surface(scenario: Scenario, points, values, bounds):
     """The length scale of ``gp.refit_length_scales`` the data make most
-    likely (gpis.fit_length_scale) and the surface of the GP at it over
-    ``bounds``: a run's final learned surface when the scenario has them."""
+    likely (gpis.fit_length_scale) and the learned surface of the GP at it
+    over ``bounds`` (:func:`run_surface`): a run's final learned surface
+    when the scenario has them."""
     gp = scenario.gp
     length_scale, _ = fit_length_scale(
         points,
@@ -763,7 +765,19 @@ def refit_surface(scenario: Scenario, points, values, bounds):
     )
     model = GPImplicitSurface(**{**gp.model_params(), "length_scale": length_scale})
     model.add(points, values)
-    return length_scale, extract_surface(model, bounds, gp.surface_resolution)
+    return length_scale, run_surface(scenario, model, bounds)
+
+
+def run_surface(scenario: Scenario, gp, bounds) -> SurfaceMesh:
+    """The learned surface of ``gp`` over ``bounds`` at the scenario's
+    resolution, cut to the parts a contact came near for a sliding run
+    (scenario.touched_part_radius)."""
+    return learned_surface(
+        gp,
+        bounds,
+        scenario.gp.surface_resolution,
+        touched_part_radius=touched_part_radius(scenario),
+    )
 
 
 def _final_scores(ex: _Exploration, samples: list) -> _FinalScores:
@@ -774,9 +788,7 @@ def _final_scores(ex: _Exploration, samples: list) -> _FinalScores:
     bounds = np.array([scenario.gp.workspace_lower, scenario.gp.workspace_upper])
     try:
         if ex.port("has_surface")[0] > 0.5:
-            final.mesh = extract_surface(
-                final.gp, bounds, scenario.gp.surface_resolution
-            )
+            final.mesh = run_surface(scenario, final.gp, bounds)
         if not final.mesh.is_empty:
             final.uncertainty = uncertainty_measure(final.mesh)
         if scenario.gp.refit_length_scales and not final.mesh.is_empty:
@@ -909,7 +921,7 @@ def _run_probing(scenario: Scenario, out: Path) -> dict:
     m = int(result.n_points[n - 1])
     gp = GPImplicitSurface(**gp_params)
     gp.add(np.asarray(result.gp.points)[:m], np.asarray(result.gp.values)[:m])
-    mesh = extract_surface(gp, bounds, scenario.gp.surface_resolution)
+    mesh = run_surface(scenario, gp, bounds)
     uncertainty = None if mesh.is_empty else uncertainty_measure(mesh)
     length_scale = gp.length_scale
     if scenario.gp.refit_length_scales and not mesh.is_empty:

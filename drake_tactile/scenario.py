@@ -37,6 +37,7 @@ __all__ = [
     "scenario_names",
     "scenario_object",
     "scenario_to_dict",
+    "touched_part_radius",
     "validate_scenario",
 ]
 
@@ -224,6 +225,15 @@ class GpConfig:
     # length_scale, the paper (docs/decisions.md, "The final surface's
     # length scale").
     refit_length_scales: list[float] = dc.field(default_factory=list)
+    # The learned surface keeps only its connected parts that come within
+    # this distance of a contact [m]: far from the data the mean can cross
+    # zero on a shell round them, a part no contact came near
+    # (surface.touched_parts; docs/decisions.md, "Parts no contact came
+    # near"). It applies to every learned surface of a sliding run: U (8),
+    # the scores, surface.obj, what show and Meshcat draw; the strategies
+    # plan on their own meshes, and the point-probing baselines keep every
+    # part. 0: every part, the paper.
+    touched_part_radius: float = 0.0
     # Period of the data-collection / GP update loop [s] (the paper: 5 Hz).
     update_period: float = 0.2
     # Period of the (slower) surface extraction and metrics [s].
@@ -710,6 +720,15 @@ def scenario_object(scenario: Scenario) -> GroundTruthObject:
     return make_object(scenario.object.shape, **params)
 
 
+def touched_part_radius(scenario: Scenario) -> float:
+    """The radius a run's learned surfaces are cut to their touched parts
+    with (surface.touched_parts): ``gp.touched_part_radius`` for a sliding
+    run, 0 (every part) for a point-probing baseline."""
+    if scenario.strategy.kind in PROBING_STRATEGIES:
+        return 0.0
+    return float(scenario.gp.touched_part_radius)
+
+
 def _check(condition: bool, message: str) -> None:
     if not condition:
         raise ScenarioError(message)
@@ -890,6 +909,7 @@ def validate_scenario(s: Scenario) -> None:
         ("stop.max_sim_time", s.stop.max_sim_time),
     ]:
         _positive(value, what)
+    _nonnegative(s.gp.touched_part_radius, "gp.touched_part_radius")
     for value in s.gp.refit_length_scales:
         _check(
             _is_number(value) and value > 0,

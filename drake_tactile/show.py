@@ -31,8 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from drake_tactile.gpis import GPImplicitSurface
-from drake_tactile.scenario import Scenario, load_scenario, scenario_object
-from drake_tactile.surface import extract_surface
+from drake_tactile.scenario import (
+    Scenario,
+    load_scenario,
+    scenario_object,
+    touched_part_radius,
+)
+from drake_tactile.surface import learned_surface
 
 PREFIX = "/drake_tactile_show"
 
@@ -118,8 +123,11 @@ def shown_run(run_dir: str | Path) -> ShownRun:
     )
     gp.add(points, targets)
     obj = scenario_object(scenario)
-    mesh = extract_surface(
-        gp, extraction_bounds(scenario, obj), scenario.gp.surface_resolution
+    mesh = learned_surface(
+        gp,
+        extraction_bounds(scenario, obj),
+        scenario.gp.surface_resolution,
+        touched_part_radius=touched_part_radius(scenario),
     )
     V, F = obj.triangle_mesh()
     lower, upper = obj.bounds

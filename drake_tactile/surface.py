@@ -34,6 +34,8 @@ import dataclasses
 import math
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from skimage.measure import marching_cubes
 
@@ -41,6 +43,8 @@ __all__ = [
     "SurfaceMesh",
     "covered_fraction",
     "extract_surface",
+    "learned_surface",
+    "touched_parts",
     "uncertainty_measure",
 ]
 
@@ -155,6 +159,56 @@ def covered_fraction(
         return 0.0
     distance, _ = cKDTree(C).query(centroids, distance_upper_bound=float(radius))
     return float(areas[np.isfinite(distance)].sum() / total)
+
+
+def touched_parts(mesh: SurfaceMesh, contacts, radius: float) -> SurfaceMesh:
+    """The connected parts of ``mesh`` that come within ``radius`` of one of
+    ``contacts`` (k, 3); ``mesh`` itself when ``radius`` <= 0 or every part
+    does.
+
+    Far from the data the mean (2) under the heavy-tailed kernel (7) is
+    ``m + sum_i b_i / d``, and with many contacts (targets below the prior
+    mean m) it can cross zero on a shell around them: a part of the zero
+    level set (1) that no contact has come near is the prior's far field, not
+    something learned (docs/decisions.md, "Parts no contact came near").
+    Parts share vertices through faces; the vertex variance is kept.
+    """
+    radius = float(radius)
+    if radius <= 0.0 or mesh.is_empty:
+        return mesh
+    C = np.asarray(contacts, dtype=float).reshape(-1, 3)
+    if not len(C):
+        return SurfaceMesh.empty()
+    n = len(mesh.vertices)
+    F = mesh.faces
+    edges = coo_matrix(
+        (np.ones(F.size), (F.ravel(), np.roll(F, 1, axis=1).ravel())),
+        shape=(n, n),
+    )
+    parts, label = connected_components(edges, directed=False)
+    distance, _ = cKDTree(C).query(mesh.vertices, distance_upper_bound=radius)
+    touched = np.zeros(parts, dtype=bool)
+    touched[label[np.isfinite(distance)]] = True
+    if touched.all():
+        return mesh
+    keep = touched[label]
+    if not keep.any():
+        return SurfaceMesh.empty()
+    index = np.cumsum(keep) - 1
+    faces = index[F[keep[F[:, 0]]]]
+    variance = None if mesh.variance is None else mesh.variance[keep]
+    return SurfaceMesh(mesh.vertices[keep], faces, variance)
+
+
+def learned_surface(
+    gp, bounds, resolution, *, touched_part_radius: float = 0.0
+) -> SurfaceMesh:
+    """A run's learned surface: :func:`extract_surface` of ``gp`` (with the
+    vertex variance), then its :func:`touched_parts` within
+    ``touched_part_radius`` of the on-surface observations (target 0)."""
+    mesh = extract_surface(gp, bounds, resolution)
+    contacts = np.asarray(gp.points)[np.asarray(gp.values) == 0.0]
+    return touched_parts(mesh, contacts, touched_part_radius)
 
 
 # --------------------------------------------------------------------- grid

@@ -111,6 +111,7 @@ def test_override_merges_dotted_keys_into_a_copy():
         ("strategy.frontier_radius=-0.05", "strategy.frontier_radius must be"),
         ("strategy.frontier_patience=0", "strategy.frontier_patience must be"),
         ("gp.refit_length_scales=[0.1, -0.2]", "gp.refit_length_scales must be"),
+        ("gp.touched_part_radius=-0.05", "gp.touched_part_radius must be"),
         ("stop.covered_fraction=1.5", "stop.covered_fraction must be in (0, 1]"),
         ("controller.compliance_mode=cart", "unknown controller.compliance_mode"),
         ("gp.tip_free_space_target=0", "gp.tip_free_space_target"),

@@ -1,15 +1,19 @@
 """Surface extraction (surface.py): narrow band == dense grid, U of eq. (8)."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.surface import (
     SurfaceMesh,
     covered_fraction,
     extract_surface,
+    learned_surface,
+    touched_parts,
     uncertainty_measure,
 )
 
@@ -232,3 +236,58 @@ def test_covered_fraction_is_the_touched_share_of_the_area():
     assert covered_fraction(tilted, lifted, 0.01, z_min=0.5) == 0.0
     assert covered_fraction(mesh, np.zeros((0, 3)), 0.01) == 0.0
     assert math.isnan(covered_fraction(SurfaceMesh.empty(), contacts, 0.01))
+
+
+# The first 250 observations of a UR5 run (robust_ur5's cylinder_greedy_s0
+# at 2026-12-24's main): 121 contacts on a 11 cm pot and the tip centres
+# beside them, in their order.
+_UR5_POINTS = Path(__file__).parent / "data" / "ur5_cylinder_250_points.npz"
+# ur5_bowl_greedy's workspace and resolution.
+_UR5_WORKSPACE = np.array([[0.2, -0.2, 0.02], [0.8, 0.4, 0.4]])
+
+
+def test_touched_parts_keeps_the_parts_a_contact_came_near():
+    square = _square_mesh(10)
+    other = SurfaceMesh(square.vertices + [2.0, 0.0, 0.0], square.faces)
+    n = len(square.vertices)
+    both = SurfaceMesh(
+        np.vstack([square.vertices, other.vertices]),
+        np.vstack([square.faces, other.faces + n]),
+        np.arange(2 * n, dtype=float),
+    )
+    near_other = [[2.5, 0.5, 0.05]]
+    kept = touched_parts(both, near_other, 0.1)
+    # The second square, re-indexed, with its own variances.
+    np.testing.assert_array_equal(kept.vertices, other.vertices)
+    np.testing.assert_array_equal(kept.faces, square.faces)
+    np.testing.assert_array_equal(kept.variance, np.arange(n, 2 * n))
+    assert kept.area == pytest.approx(1.0)
+    # 5 cm off the plane is beyond a 4 cm radius: no part is touched.
+    assert touched_parts(both, near_other, 0.04).is_empty
+    # Both touched, or the radius 0 (off): the mesh itself.
+    assert touched_parts(both, near_other + [[0.5, 0.5, 0.0]], 0.1) is both
+    assert touched_parts(both, near_other, 0.0) is both
+    assert touched_parts(both, np.zeros((0, 3)), 0.1).is_empty
+
+
+def test_the_far_field_shell_of_a_real_run_is_no_learned_part():
+    data = np.load(_UR5_POINTS)
+    P, y = data["points"], data["targets"]
+    gp = GPImplicitSurface(length_scale=0.2, noise_std=0.3, prior_mean=1.0)
+    gp.add(P, y)
+    full = extract_surface(gp, _UR5_WORKSPACE, 0.01)
+    contacts = cKDTree(P[y == 0.0])
+    # The zero level set has a part at the workspace's face on the robot's
+    # side, 20 cm from the nearest contact, with the variance near the prior.
+    far = contacts.query(full.vertices)[0] > 0.1
+    assert far.any() and np.all(full.vertices[far, 0] < 0.25)
+    assert full.variance[far].mean() > 10 * full.variance[~far].mean()
+    learned = learned_surface(gp, _UR5_WORKSPACE, 0.01, touched_part_radius=0.05)
+    # The part round the pot is kept whole; the far one is dropped, and with
+    # it most of U.
+    assert len(learned.vertices) == np.sum(~far)
+    assert contacts.query(learned.vertices)[0].max() < 0.05
+    assert uncertainty_measure(full) > 5 * uncertainty_measure(learned)
+    # Without the radius: the paper's surface.
+    plain = learned_surface(gp, _UR5_WORKSPACE, 0.01)
+    np.testing.assert_array_equal(plain.vertices, full.vertices)

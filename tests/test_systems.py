@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -445,6 +446,46 @@ def test_estimator_model_output_is_a_snapshot():
     np.testing.assert_array_equal(early.points, early_points)
     np.testing.assert_array_equal(early.mean(Q), early_mean)
     assert not np.allclose(late.mean(Q), early_mean)
+
+
+def test_estimator_drops_the_parts_no_contact_came_near():
+    """gp.touched_part_radius in a Simulator: the surface port and U (8)
+    leave out the far-field part of a real run's data (tests/data)."""
+    data = np.load(Path(__file__).parent / "data" / "ur5_cylinder_250_points.npz")
+    results = {}
+    for radius in (0.0, 0.05):
+        config = GpConfig(
+            workspace_lower=[0.2, -0.2, 0.02],
+            workspace_upper=[0.8, 0.4, 0.4],
+            surface_resolution=0.01,
+            update_period=10.0,
+            surface_period=1.0,
+            touched_part_radius=radius,
+        )
+        estimator, simulator, context = estimator_sim(config)
+        estimator.set_observations(context, data["points"], data["targets"])
+        # One tick (t = 0) adds the run's first observation, the start in
+        # free space, once more; the extraction at t = 1 reads that model.
+        fix_reading(estimator, context, 0, np.zeros(3), data["points"][0])
+        simulator.AdvanceTo(1.1)
+        assert estimator.GetOutputPort("surface_version").Eval(context)[0] == 1
+        results[radius] = (
+            estimator.GetOutputPort("surface_mesh").Eval(context),
+            estimator.GetOutputPort("uncertainty").Eval(context)[0],
+        )
+    (full, u_full), (touched, u_touched) = results[0.0], results[0.05]
+    gp = GPImplicitSurface(length_scale=0.2, noise_std=0.3, prior_mean=1.0)
+    gp.add(data["points"], data["targets"])
+    gp.add(data["points"][:1], [1.0])
+    expected = extract_surface(gp, np.array([[0.2, -0.2, 0.02], [0.8, 0.4, 0.4]]), 0.01)
+    np.testing.assert_allclose(full.vertices, expected.vertices, atol=1e-12)
+    assert u_full == pytest.approx(uncertainty_measure(expected))
+    # The far part (x < 0.25, by the robot) is gone, and most of U with it.
+    assert np.any(full.vertices[:, 0] < 0.25)
+    assert not np.any(touched.vertices[:, 0] < 0.25)
+    assert 0 < len(touched.vertices) < len(full.vertices)
+    assert u_full > 5 * u_touched
+    assert u_touched == pytest.approx(uncertainty_measure(touched))
 
 
 @pytest.mark.parametrize("target", [1.0, 0.3])

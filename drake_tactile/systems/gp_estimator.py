@@ -8,7 +8,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_tactile.gpis import GPImplicitSurface
 from drake_tactile.scenario import GpConfig
-from drake_tactile.surface import SurfaceMesh, extract_surface, uncertainty_measure
+from drake_tactile.surface import SurfaceMesh, learned_surface, uncertainty_measure
 
 __all__ = [
     "FREE_SPACE",
@@ -32,7 +32,9 @@ class GpSurfaceEstimator(LeafSystem):
     mutate it.
 
     Every ``surface_period`` it extracts the zero level set (marching cubes)
-    and the uncertainty measure (8); ``uncertainty`` is NaN until a surface
+    and the uncertainty measure (8), on the parts a contact came within
+    ``touched_part_radius`` of when that is set (surface.touched_parts);
+    ``uncertainty`` is NaN until a surface
     exists, and ``surface_version`` counts the extractions (readers use it to
     tell a new surface from the last one: port values are copies).
 
@@ -147,8 +149,11 @@ class GpSurfaceEstimator(LeafSystem):
         model = self._model_value(context)
         if not self._has_surface(model):
             return EventStatus.DidNothing()
-        mesh = extract_surface(
-            model, self._bounds, float(self._config.surface_resolution)
+        mesh = learned_surface(
+            model,
+            self._bounds,
+            float(self._config.surface_resolution),
+            touched_part_radius=self._config.touched_part_radius,
         )
         version = self._surface_value(context)[2] + 1
         u = uncertainty_measure(mesh) if not mesh.is_empty else np.nan
