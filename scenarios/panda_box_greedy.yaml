@@ -59,6 +59,11 @@ gp:
   # exploration keeps l = 0.2 m (docs/decisions.md, "The final surface's
   # length scale").
   refit_length_scales: [0.2, 0.17, 0.14, 0.12, 0.1, 0.085, 0.07]
+  # Only the parts of the learned surface a contact came within 5 cm of:
+  # with many contacts on an object this small the mean also crosses zero
+  # at the workspace's face by the arm, 20 cm from any contact (U 7x the
+  # touched part's; docs/decisions.md, "Parts no contact came near").
+  touched_part_radius: 0.05
 stop:
   max_travel: 2.0
   max_sim_time: 120.0
