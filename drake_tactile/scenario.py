@@ -226,8 +226,8 @@ class GpConfig:
     # length scale").
     refit_length_scales: list[float] = dc.field(default_factory=list)
     # The learned surface keeps only its connected parts that come within
-    # this distance of a contact [m]: far from the data the mean can cross
-    # zero on a shell round them, a part no contact came near
+    # this distance of a contact [m]: with many observations the mean can
+    # also cross zero far from every contact, a part no contact came near
     # (surface.touched_parts; docs/decisions.md, "Parts no contact came
     # near"). It applies to every learned surface of a sliding run: U (8),
     # the scores, surface.obj, what show and Meshcat draw; the strategies

@@ -166,12 +166,13 @@ def touched_parts(mesh: SurfaceMesh, contacts, radius: float) -> SurfaceMesh:
     ``contacts`` (k, 3); ``mesh`` itself when ``radius`` <= 0 or every part
     does.
 
-    Far from the data the mean (2) under the heavy-tailed kernel (7) is
-    ``m + sum_i b_i / d``, and with many contacts (targets below the prior
-    mean m) it can cross zero on a shell around them: a part of the zero
-    level set (1) that no contact has come near is the prior's far field, not
-    something learned (docs/decisions.md, "Parts no contact came near").
-    Parts share vertices through faces; the vertex variance is kept.
+    Far from the data the mean (2) is ``m + sum_i b_i k(x, x_i)`` with the
+    slowly decaying kernel (7); with hundreds of observations close together
+    the weights b_i are large and cancel only roughly, and the mean can
+    cross zero far from every contact: a part of the zero level set (1) that
+    no contact came near is not something learned (docs/decisions.md,
+    "Parts no contact came near"). Parts share vertices through faces; the
+    vertex variance is kept.
     """
     radius = float(radius)
     if radius <= 0.0 or mesh.is_empty:
