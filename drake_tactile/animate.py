@@ -250,10 +250,9 @@ def animate_run(
     observation, or a bad ``frames``.
     """
     from drake_tactile.gpis import GPImplicitSurface
-    from drake_tactile.run import SURFACE_PNG_CHORD
-    from drake_tactile.scenario import scenario_object, touched_part_radius
+    from drake_tactile.run import SURFACE_PNG_CHORD, run_surface
+    from drake_tactile.scenario import scenario_object
     from drake_tactile.show import extraction_bounds
-    from drake_tactile.surface import learned_surface
 
     run_dir, out_path = Path(run_dir), Path(out_path)
     if out_path.suffix.lower() != ".gif":
@@ -269,14 +268,7 @@ def animate_run(
         # model the run had after n of them.
         gp = GPImplicitSurface(**params)
         gp.add(points[:n], targets[:n])
-        meshes.append(
-            learned_surface(
-                gp,
-                bounds,
-                scenario.gp.surface_resolution,
-                touched_part_radius=touched_part_radius(scenario),
-            )
-        )
+        meshes.append(run_surface(scenario, gp, bounds))
     true_mesh = obj.triangle_mesh(SURFACE_PNG_CHORD)
     limits = _cube(meshes, true_mesh[0])
     prior = 1.0 / scenario.gp.length_scale

@@ -31,13 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_tactile.gpis import GPImplicitSurface
-from drake_tactile.scenario import (
-    Scenario,
-    load_scenario,
-    scenario_object,
-    touched_part_radius,
-)
-from drake_tactile.surface import learned_surface
+from drake_tactile.scenario import Scenario, load_scenario, scenario_object
 
 PREFIX = "/drake_tactile_show"
 
@@ -109,7 +103,7 @@ def shown_run(run_dir: str | Path) -> ShownRun:
     """The layers of a finished run (:class:`ShownRun`). Raises
     FileNotFoundError / ValueError for a folder that holds no run."""
     from drake_tactile.coverage import unlearned_points
-    from drake_tactile.run import scenario_reach
+    from drake_tactile.run import run_surface, scenario_reach
 
     run_dir = Path(run_dir)
     scenario = _scenario(run_dir)
@@ -123,12 +117,7 @@ def shown_run(run_dir: str | Path) -> ShownRun:
     )
     gp.add(points, targets)
     obj = scenario_object(scenario)
-    mesh = learned_surface(
-        gp,
-        extraction_bounds(scenario, obj),
-        scenario.gp.surface_resolution,
-        touched_part_radius=touched_part_radius(scenario),
-    )
+    mesh = run_surface(scenario, gp, extraction_bounds(scenario, obj))
     V, F = obj.triangle_mesh()
     lower, upper = obj.bounds
     aside = np.array([1.3 * float(upper[0] - lower[0]) + 0.05, 0.0, 0.0])
