@@ -2,10 +2,17 @@
 # panda_box_greedy settings on four object kinds standing in front of it on
 # the floor (a box, a pot, a bowl upside down, and the non-convex bent tube
 # at half size, floating), placed within +-5 cm at any yaw, scaled 0.8-1.2,
-# five seeds, greedy, 2 m each. Needs `pip install -e '.[robots]'`.
-#   drake-tactile sweep sweeps/robust_panda.yaml --out out/sweeps/robust_panda
+# five seeds, the frontier strategy (docs/decisions.md, "Going where it
+# never touched"), 8 m each: on objects this small the surface is learned
+# within the first metre, and U's 5x fall from 1 m, the criterion the
+# larger objects' sweeps set, needs the longer run (docs/decisions.md,
+# "Parts no contact came near"). Needs `pip install -e '.[robots]'`.
+#   drake-tactile sweep sweeps/robust_panda.yaml --out out/sweeps/robust_panda --workers 2
 name: robust_panda
 scenario: panda_box_greedy
+set:
+  - "stop.max_travel=8.0"
+  - "stop.max_sim_time=600.0"
 objects:
   - {shape: box, size: [0.16, 0.16, 0.10], on_support: true, position: [0.5, 0.0, 0.05]}
   - {shape: cylinder, radius: 0.07, height: 0.12, on_support: true, position: [0.5, 0.0, 0.06]}
@@ -21,4 +28,4 @@ size:
   scale_lower: 0.8
   scale_upper: 1.2
 seeds: [0, 1, 2, 3, 4]
-strategies: [greedy]
+strategies: [frontier]
