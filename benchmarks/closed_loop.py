@@ -315,6 +315,7 @@ def plant_settings(scenario) -> str:
     hint = p.probe_resolution_hint
     modulus = p.probe_modulus
     triangles = p.object_contact_triangles
+    stiffness, dissipation = p.probe_point_stiffness, p.probe_dissipation
     return (
         f"time step {1e3 * scenario.time_step:g} ms, "
         f"{p.discrete_contact_approximation} solver, {p.contact_model}, "
@@ -322,6 +323,10 @@ def plant_settings(scenario) -> str:
         + ("the model's" if hint is None else f"{hint:g} m")
         + ", modulus "
         + ("the model's" if modulus is None else f"{modulus:g} Pa")
+        + ", point stiffness "
+        + ("Drake's" if stiffness is None else f"{stiffness:g} N/m")
+        + ", dissipation "
+        + ("the model's" if dissipation is None else f"{dissipation:g} s/m")
         + "; object contact mesh "
         + ("full" if triangles is None else f"<= {triangles} triangles")
     )

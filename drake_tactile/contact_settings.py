@@ -10,63 +10,124 @@ Only the probe is compliant hydroelastic; the object and the table are
 rigid hydroelastic, and no robot link has a proximity role (every robot
 module gives collision only to the probe), so the table cannot be spared
 any contact query: only the probe touches it already.
+
+Point contact: Drake's point-pair queries treat a mesh as its convex hull
+(a ball floating in the empty middle of the salad bowl is reported 6.5 cm
+deep in it), so ``contact_model: point`` is refused on an object whose mesh
+is not convex, and ``point_on_convex`` picks point contact on the convex
+objects and ``hydroelastic_with_fallback`` on the others. That is a choice
+of the simulator from the world's geometry; nothing of it reaches the
+robot's controllers or strategies.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.geometry import RoleAssign
 from pydrake.multibody.plant import MultibodyPlantConfig
+from scipy.spatial import ConvexHull
 
 from drake_tactile.scenario import PlantConfig
 
 __all__ = [
+    "CONVEX_VOLUME_RATIO",
+    "drake_contact_model",
+    "hull_volume_ratio",
     "multibody_plant_config",
     "set_probe_contact",
 ]
 
+#: A mesh counts as convex when its volume is at least this fraction of its
+#: convex hull's (the shipped box, sphere, cylinder and ellipsoid: 1 to
+#: 1e-12; the salad bowl and the bent tube: well under a half).
+CONVEX_VOLUME_RATIO = 0.999
+
+
+def hull_volume_ratio(V: np.ndarray, F: np.ndarray) -> float:
+    """The closed triangle mesh's volume over its convex hull's, in (0, 1]
+    (1 for a convex mesh)."""
+    V = np.asarray(V, dtype=float)
+    a, b, c = (V[np.asarray(F)[:, k]] for k in range(3))
+    volume = abs(float(np.einsum("ij,ij->", a, np.cross(b, c)))) / 6.0
+    return volume / ConvexHull(V).volume
+
+
+def drake_contact_model(settings: PlantConfig, obj=None) -> str:
+    """Drake's contact model for ``settings.contact_model`` and the object
+    (a :class:`~drake_tactile.objects.base.GroundTruthObject`, needed for
+    ``point`` and ``point_on_convex`` only). Raises ValueError for point
+    contact on an object that is not convex."""
+    model = settings.contact_model
+    if model not in ("point", "point_on_convex"):
+        return model
+    if obj is None:
+        raise ValueError(f"plant.contact_model {model} needs the object")
+    ratio = hull_volume_ratio(*obj.triangle_mesh())
+    if ratio >= CONVEX_VOLUME_RATIO:
+        return "point"
+    if model == "point":
+        raise ValueError(
+            f"plant.contact_model point: the {obj.name} is not convex (it fills "
+            f"{100 * ratio:.0f} % of its convex hull) and Drake's point contact "
+            "would touch its hull; use point_on_convex or hydroelastic_with_fallback"
+        )
+    return "hydroelastic_with_fallback"
+
 
 def multibody_plant_config(
-    time_step: float, plant: PlantConfig
+    time_step: float, plant: PlantConfig, obj=None
 ) -> MultibodyPlantConfig:
     """Drake's plant config from the scenario's time step and ``plant:``
-    section (every other field at Drake's default)."""
+    section (every other field at Drake's default); ``obj`` as in
+    :func:`drake_contact_model`."""
     return MultibodyPlantConfig(
         time_step=time_step,
         discrete_contact_approximation=plant.discrete_contact_approximation,
         contact_surface_representation=plant.contact_surface_representation,
-        contact_model=plant.contact_model,
+        contact_model=drake_contact_model(plant, obj),
     )
 
 
 def set_probe_contact(plant, scene_graph, probe_body, settings: PlantConfig) -> int:
     """Replaces the resolution hint and the modulus of ``probe_body``'s
-    compliant hydroelastic geometries where ``settings`` gives them (None
-    keeps the model's). Call before any context of the diagram exists (the
-    tetrahedral mesh is built when the role is assigned). Returns how many
-    geometries were changed; raises ValueError when the probe has none."""
-    changes = {
+    compliant hydroelastic geometries, and the point-contact stiffness and
+    the Hunt-Crossley dissipation of all its collision geometries, where
+    ``settings`` gives them (None keeps the model's). Call before any
+    context of the diagram exists (the tetrahedral mesh is built when the
+    role is assigned). Returns how many geometries were changed; raises
+    ValueError when the probe has none to change."""
+    hydroelastic = {
         "resolution_hint": settings.probe_resolution_hint,
         "hydroelastic_modulus": settings.probe_modulus,
     }
-    changes = {k: float(v) for k, v in changes.items() if v is not None}
-    if not changes:
+    hydroelastic = {k: float(v) for k, v in hydroelastic.items() if v is not None}
+    material = {
+        "point_contact_stiffness": settings.probe_point_stiffness,
+        "hunt_crossley_dissipation": settings.probe_dissipation,
+    }
+    material = {k: float(v) for k, v in material.items() if v is not None}
+    if not hydroelastic and not material:
         return 0
     inspector = scene_graph.model_inspector()
-    changed = 0
+    changed = compliant_changed = 0
     for geometry_id in plant.GetCollisionGeometriesForBody(probe_body):
         props = inspector.GetProximityProperties(geometry_id)
-        if props is None or not props.HasProperty(
+        compliant = props is not None and props.HasProperty(
             "hydroelastic", "hydroelastic_modulus"
-        ):
+        )
+        if props is None or not (material or compliant):
             continue  # not compliant: a rigid geometry has no modulus
         props = props.__class__(props)
-        for key, value in changes.items():
+        for key, value in hydroelastic.items() if compliant else ():
             props.UpdateProperty("hydroelastic", key, value)
+        for key, value in material.items():
+            props.UpdateProperty("material", key, value)
         scene_graph.AssignRole(
             plant.get_source_id(), geometry_id, props, RoleAssign.kReplace
         )
         changed += 1
-    if changed == 0:
+        compliant_changed += compliant
+    if changed == 0 or (hydroelastic and compliant_changed == 0):
         raise ValueError(
             f"plant.probe_*: the probe body '{probe_body.name()}' has no "
             "compliant hydroelastic geometry to change"

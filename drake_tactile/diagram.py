@@ -113,10 +113,10 @@ def add_robot_in_scene(builder, scenario, *, scene_dir=None):
     on it, and so is anything that wants the same plant without the
     exploration systems (``benchmarks/closed_loop.py``'s baselines).
     """
-    plant, scene_graph = AddMultibodyPlant(
-        multibody_plant_config(scenario.time_step, scenario.plant), builder
-    )
     obj = scenario_object(scenario)
+    plant, scene_graph = AddMultibodyPlant(
+        multibody_plant_config(scenario.time_step, scenario.plant, obj), builder
+    )
     free = free_object_body(scenario, obj)
     add_scene(
         plant,

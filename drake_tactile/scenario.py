@@ -523,13 +523,23 @@ class PlantConfig:
     # Hydroelastic contact surfaces as polygons or triangles.
     contact_surface_representation: str = "polygon"
     # hydroelastic_with_fallback, hydroelastic (every pair hydroelastic; the
-    # probe is compliant, the object and the table rigid) or point.
+    # probe is compliant, the object and the table rigid), point, or
+    # point_on_convex: point contact where the object's mesh is convex and
+    # hydroelastic_with_fallback where it is not. Drake's point contact
+    # treats a mesh as its convex hull, so point is refused on an object
+    # that is not convex (drake_tactile/contact_settings.py).
     contact_model: str = "hydroelastic_with_fallback"
     # Edge length of the probe's tetrahedral mesh [m]; None: the robot
     # model's (1 cm on the cylinder robot and the PR2, radius / 3 on an arm).
     probe_resolution_hint: float | None = None
     # Hydroelastic modulus of the probe [Pa]; None: the model's (1e6).
     probe_modulus: float | None = None
+    # The probe's stiffness under point contact [N/m] (Drake's
+    # point_contact_stiffness); None: Drake's default, set from the plant's
+    # penetration allowance (stiff: the probe bounces off at the limit force).
+    probe_point_stiffness: float | None = None
+    # The probe's Hunt-Crossley dissipation [s/m]; None: the model's (5).
+    probe_dissipation: float | None = None
     # The object's contact mesh decimated to at most this many triangles
     # (Meshcat and the metrics keep the full mesh); None: the full mesh.
     object_contact_triangles: int | None = None
@@ -607,11 +617,17 @@ _SENSOR_MODES = ("contact_point", "wrist_force")
 _COMPLIANCE_MODES = ("joint", "cartesian")
 _MEASURED_NORMAL_SOURCES = ("force", "contact_point")
 _IMPLICIT_DAMPING_JOINTS = ("all", "wrist")
-# The values Drake's MultibodyPlantConfig accepts for the plant: section.
+# The values of the plant: section: Drake's MultibodyPlantConfig names, and
+# point_on_convex (contact_settings.drake_contact_model).
 PLANT_CHOICES = {
     "discrete_contact_approximation": ("lagged", "similar", "sap", "tamsi"),
     "contact_surface_representation": ("polygon", "triangle"),
-    "contact_model": ("hydroelastic_with_fallback", "hydroelastic", "point"),
+    "contact_model": (
+        "hydroelastic_with_fallback",
+        "hydroelastic",
+        "point",
+        "point_on_convex",
+    ),
 }
 
 
@@ -963,10 +979,12 @@ def _validate_plant(p: PlantConfig) -> None:
             value in choices,
             f"unknown plant.{key} {value!r}; use one of {', '.join(choices)}",
         )
-    for key in ("probe_resolution_hint", "probe_modulus"):
+    for key in ("probe_resolution_hint", "probe_modulus", "probe_point_stiffness"):
         value = getattr(p, key)
         if value is not None:
             _positive(value, f"plant.{key}")
+    if p.probe_dissipation is not None:
+        _nonnegative(p.probe_dissipation, "plant.probe_dissipation")
     n = p.object_contact_triangles
     _check(
         n is None or (isinstance(n, int) and not isinstance(n, bool) and n >= 4),

@@ -140,7 +140,8 @@ def test_closed_loop_reports_and_changes_the_plant_settings():
         bench.load_scenario("box_greedy"), ["plant.probe_modulus=4e6"]
     )
     assert bench.plant_settings(scenario).endswith(
-        "probe resolution the model's, modulus 4e+06 Pa; object contact mesh full"
+        "probe resolution the model's, modulus 4e+06 Pa, point stiffness Drake's, "
+        "dissipation the model's; object contact mesh full"
     )
     _, stiff = bench._timed(bench.build_exploration_diagram(scenario), 4.0)
     _, shipped = bench._timed(
