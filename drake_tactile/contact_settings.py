@@ -22,56 +22,32 @@ robot's controllers or strategies.
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.geometry import RoleAssign
 from pydrake.multibody.plant import MultibodyPlantConfig
-from scipy.spatial import ConvexHull
 
-from drake_tactile.scenario import PlantConfig
+from drake_tactile.geometry import hull_volume_ratio
+from drake_tactile.scenario import CONVEX_VOLUME_RATIO, PlantConfig
 
 __all__ = [
-    "CONVEX_VOLUME_RATIO",
     "drake_contact_model",
-    "hull_volume_ratio",
     "multibody_plant_config",
     "set_probe_contact",
 ]
 
-#: A mesh counts as convex when its volume is at least this fraction of its
-#: convex hull's (the shipped box, sphere, cylinder and ellipsoid: 1 to
-#: 1e-12; the salad bowl and the bent tube: well under a half).
-CONVEX_VOLUME_RATIO = 0.999
-
-
-def hull_volume_ratio(V: np.ndarray, F: np.ndarray) -> float:
-    """The closed triangle mesh's volume over its convex hull's, in (0, 1]
-    (1 for a convex mesh)."""
-    V = np.asarray(V, dtype=float)
-    a, b, c = (V[np.asarray(F)[:, k]] for k in range(3))
-    volume = abs(float(np.einsum("ij,ij->", a, np.cross(b, c)))) / 6.0
-    return volume / ConvexHull(V).volume
-
 
 def drake_contact_model(settings: PlantConfig, obj=None) -> str:
-    """Drake's contact model for ``settings.contact_model`` and the object
-    (a :class:`~drake_tactile.objects.base.GroundTruthObject`, needed for
-    ``point`` and ``point_on_convex`` only). Raises ValueError for point
-    contact on an object that is not convex."""
+    """Drake's contact model for ``settings.contact_model``: for
+    ``point_on_convex``, point contact when ``obj`` (a
+    :class:`~drake_tactile.objects.base.GroundTruthObject`) is convex and
+    ``hydroelastic_with_fallback`` when not. Plain ``point`` on an object
+    that is not convex is refused by scenario validation."""
     model = settings.contact_model
-    if model not in ("point", "point_on_convex"):
+    if model != "point_on_convex":
         return model
     if obj is None:
-        raise ValueError(f"plant.contact_model {model} needs the object")
-    ratio = hull_volume_ratio(*obj.triangle_mesh())
-    if ratio >= CONVEX_VOLUME_RATIO:
-        return "point"
-    if model == "point":
-        raise ValueError(
-            f"plant.contact_model point: the {obj.name} is not convex (it fills "
-            f"{100 * ratio:.0f} % of its convex hull) and Drake's point contact "
-            "would touch its hull; use point_on_convex or hydroelastic_with_fallback"
-        )
-    return "hydroelastic_with_fallback"
+        raise ValueError("plant.contact_model point_on_convex needs the object")
+    convex = hull_volume_ratio(*obj.triangle_mesh()) >= CONVEX_VOLUME_RATIO
+    return "point" if convex else "hydroelastic_with_fallback"
 
 
 def multibody_plant_config(

@@ -46,6 +46,7 @@ __all__ = [
     "chordal_subdivisions",
     "face_areas",
     "face_normals",
+    "hull_volume_ratio",
     "load_mesh",
     "mesh_area",
     "mesh_volume",
@@ -94,6 +95,15 @@ def mesh_volume(vertices, faces) -> float:
     """Signed enclosed volume (positive for a closed, outward-oriented mesh)."""
     V, F = _as_mesh_arrays(vertices, faces)
     return float(igl.centroid(V, F)[1]) if len(F) else 0.0
+
+
+def hull_volume_ratio(vertices, faces) -> float:
+    """The closed mesh's enclosed volume over its convex hull's (scipy's
+    Qhull), in (0, 1]: 1 for a convex mesh, less the more it is hollowed."""
+    from scipy.spatial import ConvexHull
+
+    V, F = _as_mesh_arrays(vertices, faces)
+    return abs(mesh_volume(V, F)) / ConvexHull(V).volume
 
 
 # --------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
+from drake_tactile.geometry import hull_volume_ratio
 from drake_tactile.objects import GroundTruthObject, make_object
 from drake_tactile.robots.registry import ROBOT_KINDS
 
@@ -619,6 +620,10 @@ _MEASURED_NORMAL_SOURCES = ("force", "contact_point")
 _IMPLICIT_DAMPING_JOINTS = ("all", "wrist")
 # The values of the plant: section: Drake's MultibodyPlantConfig names, and
 # point_on_convex (contact_settings.drake_contact_model).
+#: A mesh counts as convex, for point contact, when its volume is at least
+#: this fraction of its convex hull's (the shipped box, sphere, cylinder and
+#: ellipsoid: 1 within 1e-15; the salad bowl 0.15, the bent tube 0.62).
+CONVEX_VOLUME_RATIO = 0.999
 PLANT_CHOICES = {
     "discrete_contact_approximation": ("lagged", "similar", "sap", "tamsi"),
     "contact_surface_representation": ("polygon", "triangle"),
@@ -1027,6 +1032,14 @@ def _validate_object(s: Scenario) -> None:
         raise ScenarioError(f"bad object: {first_line(e)}") from None
     _validate_free_object(s, obj)
     _validate_push(s)
+    if s.plant.contact_model == "point":
+        ratio = hull_volume_ratio(*obj.triangle_mesh())
+        _check(
+            ratio >= CONVEX_VOLUME_RATIO,
+            f"plant.contact_model point: the {obj.name} is not convex (it fills "
+            f"{100 * ratio:.0f} % of its convex hull) and Drake's point contact "
+            "would touch its hull; use point_on_convex or hydroelastic_with_fallback",
+        )
     lower, upper = obj.bounds
     ws_lower = np.asarray(s.gp.workspace_lower, dtype=float)
     ws_upper = np.asarray(s.gp.workspace_upper, dtype=float)

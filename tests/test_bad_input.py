@@ -130,6 +130,11 @@ def test_bad_values_are_refused_before_any_output(
         ),
         ("pr2_pot_push", "push.speed=-1", "push.speed must be a positive"),
         (
+            "pr2_bowl_greedy",
+            "plant.contact_model=point",
+            "plant.contact_model point: the salad_bowl is not convex",
+        ),
+        (
             "sphere_normal_finding",
             "strategy.kind=frontier",
             "strategy.kind frontier explores for coverage: it needs acquisition",

@@ -53,11 +53,13 @@ def _material(props):
     return props
 
 
-def _resting_ball(settings: PlantConfig):
-    """(depth [m], faces of the contact surface) of the ball at rest."""
+def _resting_ball(settings: PlantConfig, floor_point_stiffness: float | None = None):
+    """(depth [m], faces of the contact surface) of the ball at rest; under
+    point contact (``settings.contact_model``) the faces are None."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=1e-3), builder
+        MultibodyPlantConfig(time_step=1e-3, contact_model=settings.contact_model),
+        builder,
     )
     ball = plant.AddRigidBody("ball", SpatialInertia.SolidSphereWithMass(MASS, RADIUS))
     soft = ProximityProperties()
@@ -67,6 +69,8 @@ def _resting_ball(settings: PlantConfig):
     )
     hard = ProximityProperties()
     AddRigidHydroelasticProperties(0.01, hard)
+    if floor_point_stiffness is not None:
+        hard.AddProperty("material", "point_contact_stiffness", floor_point_stiffness)
     plant.RegisterCollisionGeometry(
         plant.world_body(),
         RigidTransform([0, 0, -0.05]),
@@ -82,6 +86,10 @@ def _resting_ball(settings: PlantConfig):
     simulator.AdvanceTo(1.5)
     z = plant.EvalBodyPoseInWorld(context, ball).translation()[2]
     contacts = plant.get_contact_results_output_port().Eval(context)
+    if settings.contact_model == "point":
+        assert contacts.num_point_pair_contacts() == 1
+        assert contacts.num_hydroelastic_contacts() == 0
+        return RADIUS - z, None
     assert contacts.num_hydroelastic_contacts() == 1
     faces = contacts.hydroelastic_contact_info(0).contact_surface().num_faces()
     return RADIUS - z, faces
@@ -94,6 +102,86 @@ def test_probe_modulus_sets_the_depth_of_the_closed_form(modulus):
     )
     expected = np.sqrt(MASS * GRAVITY / (np.pi * modulus))
     assert depth == pytest.approx(expected, rel=0.15)
+
+
+@pytest.mark.parametrize("stiffness", [2000.0, 8000.0])
+def test_probe_point_stiffness_sets_the_depth_of_the_closed_form(stiffness):
+    """Under point contact the ball's stiffness k and the floor's k_f act
+    in series (Drake combines them as k k_f / (k + k_f)), so at rest the
+    depth is m g (1 / k + 1 / k_f)."""
+    floor = 1e5
+    depth, _ = _resting_ball(
+        PlantConfig(
+            contact_model="point", probe_point_stiffness=stiffness, probe_dissipation=20
+        ),
+        floor_point_stiffness=floor,
+    )
+    expected = MASS * GRAVITY * (1 / stiffness + 1 / floor)
+    assert depth == pytest.approx(expected, rel=0.01)
+
+
+def test_point_on_convex_takes_point_contact_on_convex_objects_only(tmp_path):
+    """The box (convex) gets point contact; the salad bowl, whose hollow a
+    point query would see as its convex hull, keeps hydroelastic contact;
+    the probe's point stiffness and dissipation reach its geometry."""
+    settings = [
+        "plant.contact_model=point_on_convex",
+        "plant.probe_point_stiffness=3000",
+        "plant.probe_dissipation=20",
+    ]
+    models = {}
+    for name in ("box_greedy", "pr2_bowl_greedy"):
+        scenario = override_scenario(load_scenario(name), settings)
+        plant, scene_graph, _, spec, _ = add_robot_in_scene(
+            DiagramBuilder(), scenario, scene_dir=tmp_path / name
+        )
+        models[name] = plant.get_contact_model().name
+        (probe,) = plant.GetCollisionGeometriesForBody(spec.tip_body)
+        props = scene_graph.model_inspector().GetProximityProperties(probe)
+        assert props.GetProperty("material", "point_contact_stiffness") == 3000.0
+        assert props.GetProperty("material", "hunt_crossley_dissipation") == 20.0
+    assert models == {
+        "box_greedy": "kPoint",
+        "pr2_bowl_greedy": "kHydroelasticWithFallback",
+    }
+
+
+def test_a_ball_in_the_bowls_hollow_touches_its_convex_hull_under_point_contact(
+    tmp_path,
+):
+    """Why point contact is refused on a hollow object: Drake's point-pair
+    query reports a ball floating in the middle of the salad bowl, clear of
+    every wall, as deep inside it."""
+    from pydrake.geometry import Mesh
+
+    bowl = make_object("salad_bowl")
+    lower, upper = bowl.bounds
+    centre = 0.5 * (lower + upper)
+    assert bowl.signed_distance(centre[None])[0] > RADIUS  # clear of the walls
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=1e-3, contact_model="point"), builder
+    )
+    path = bowl.write_mesh(tmp_path / "bowl.obj")
+    plant.RegisterCollisionGeometry(
+        plant.world_body(), RigidTransform(), Mesh(str(path)), "bowl",
+        CoulombFriction(0.3, 0.3),
+    )
+    ball = plant.AddRigidBody("ball", SpatialInertia.SolidSphereWithMass(MASS, RADIUS))
+    plant.RegisterCollisionGeometry(
+        ball, RigidTransform(), Sphere(RADIUS), "ball", CoulombFriction(0.3, 0.3)
+    )
+    plant.Finalize()
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant.SetFreeBodyPose(
+        plant.GetMyContextFromRoot(context), ball, RigidTransform(centre)
+    )
+    query = scene_graph.get_query_output_port().Eval(
+        scene_graph.GetMyContextFromRoot(context)
+    )
+    (pair,) = query.ComputePointPairPenetration()
+    assert pair.depth > RADIUS
 
 
 def test_finer_probe_resolution_gives_a_finer_contact_surface():
@@ -170,6 +258,8 @@ def test_decimated_mesh_is_closed_and_close_to_the_full_one():
         ("plant.probe_resolution_hint=0", "plant.probe_resolution_hint must be"),
         ("plant.probe_modulus=-1", "plant.probe_modulus must be"),
         ("plant.object_contact_triangles=2", "plant.object_contact_triangles must"),
+        ("plant.probe_point_stiffness=0", "plant.probe_point_stiffness must be"),
+        ("plant.probe_dissipation=-1", "plant.probe_dissipation must be a number"),
     ],
 )
 def test_bad_plant_values_are_refused(assignment, message):

@@ -407,6 +407,17 @@ def test_triangle_mesh_watertight_outward_accurate(shapes, key):
     assert np.abs(obj.signed_distance(V2[F2].mean(axis=1))).max() <= 2e-3
 
 
+def test_hull_volume_ratio_of_two_cubes_is_two_thirds():
+    """Two unit cubes a unit apart fill 2 of the 3 of their hull's box; one
+    cube fills all of its own; the shipped bowl is far from convex."""
+    V, F = Box(size=[1.0, 1.0, 1.0]).triangle_mesh()
+    assert G.hull_volume_ratio(V, F) == pytest.approx(1.0, abs=1e-12)
+    two = np.vstack([V, V + [2.0, 0.0, 0.0]])
+    faces = np.vstack([F, F + len(V)])
+    assert G.hull_volume_ratio(two, faces) == pytest.approx(2.0 / 3.0, abs=1e-12)
+    assert G.hull_volume_ratio(*SaladBowl().triangle_mesh()) < 0.5
+
+
 def test_sphere_mesh_within_1mm_and_volume_converges():
     s = Sphere()
     V, F = s.triangle_mesh()
