@@ -9,4 +9,4 @@ MultibodyPlant; ``run``, ``compare`` and ``sweep`` run explorations.
 """
 
 #: The release (CHANGELOG.md); pyproject.toml reads it from here.
-__version__ = "0.5.1"
+__version__ = "0.6.0"
