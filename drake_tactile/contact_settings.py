@@ -92,7 +92,7 @@ def set_probe_contact(plant, scene_graph, probe_body, settings: PlantConfig) -> 
             "hydroelastic", "hydroelastic_modulus"
         )
         if props is None or not (material or compliant):
-            continue  # not compliant: a rigid geometry has no modulus
+            continue  # rigid, and no point stiffness or dissipation asked
         props = props.__class__(props)
         for key, value in hydroelastic.items() if compliant else ():
             props.UpdateProperty("hydroelastic", key, value)

@@ -620,10 +620,6 @@ _MEASURED_NORMAL_SOURCES = ("force", "contact_point")
 _IMPLICIT_DAMPING_JOINTS = ("all", "wrist")
 # The values of the plant: section: Drake's MultibodyPlantConfig names, and
 # point_on_convex (contact_settings.drake_contact_model).
-#: A mesh counts as convex, for point contact, when its volume is at least
-#: this fraction of its convex hull's (the shipped box, sphere, cylinder and
-#: ellipsoid: 1 within 1e-15; the salad bowl 0.15, the bent tube 0.62).
-CONVEX_VOLUME_RATIO = 0.999
 PLANT_CHOICES = {
     "discrete_contact_approximation": ("lagged", "similar", "sap", "tamsi"),
     "contact_surface_representation": ("polygon", "triangle"),
@@ -634,6 +630,10 @@ PLANT_CHOICES = {
         "point_on_convex",
     ),
 }
+#: A mesh counts as convex, for point contact, when its volume is at least
+#: this fraction of its convex hull's (the shipped box, sphere, cylinder and
+#: ellipsoid: 1 within 1e-15; the salad bowl 0.15, the bent tube 0.62).
+CONVEX_VOLUME_RATIO = 0.999
 
 
 def scenario_names() -> list[str]:
