@@ -25,8 +25,7 @@ from __future__ import annotations
 from pydrake.geometry import RoleAssign
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from drake_tactile.geometry import hull_volume_ratio
-from drake_tactile.scenario import CONVEX_VOLUME_RATIO, PlantConfig
+from drake_tactile.scenario import PlantConfig, is_convex
 
 __all__ = [
     "drake_contact_model",
@@ -46,8 +45,7 @@ def drake_contact_model(settings: PlantConfig, obj=None) -> str:
         return model
     if obj is None:
         raise ValueError("plant.contact_model point_on_convex needs the object")
-    convex = hull_volume_ratio(*obj.triangle_mesh()) >= CONVEX_VOLUME_RATIO
-    return "point" if convex else "hydroelastic_with_fallback"
+    return "point" if is_convex(obj) else "hydroelastic_with_fallback"
 
 
 def multibody_plant_config(

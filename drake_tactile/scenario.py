@@ -33,6 +33,7 @@ __all__ = [
     "StopConfig",
     "StrategyConfig",
     "ViewerConfig",
+    "is_convex",
     "load_scenario",
     "override_scenario",
     "scenario_names",
@@ -636,6 +637,13 @@ PLANT_CHOICES = {
 CONVEX_VOLUME_RATIO = 0.999
 
 
+def is_convex(obj: GroundTruthObject) -> bool:
+    """Whether Drake's point contact, which treats a mesh as its convex
+    hull, touches ``obj`` itself (its mesh fills CONVEX_VOLUME_RATIO of
+    its hull)."""
+    return hull_volume_ratio(*obj.triangle_mesh()) >= CONVEX_VOLUME_RATIO
+
+
 def scenario_names() -> list[str]:
     """The scenarios shipped in ``scenarios/``."""
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
@@ -1032,13 +1040,12 @@ def _validate_object(s: Scenario) -> None:
         raise ScenarioError(f"bad object: {first_line(e)}") from None
     _validate_free_object(s, obj)
     _validate_push(s)
-    if s.plant.contact_model == "point":
+    if s.plant.contact_model == "point" and not is_convex(obj):
         ratio = hull_volume_ratio(*obj.triangle_mesh())
-        _check(
-            ratio >= CONVEX_VOLUME_RATIO,
+        raise ScenarioError(
             f"plant.contact_model point: the {obj.name} is not convex (it fills "
             f"{100 * ratio:.0f} % of its convex hull) and Drake's point contact "
-            "would touch its hull; use point_on_convex or hydroelastic_with_fallback",
+            "would touch its hull; use point_on_convex or hydroelastic_with_fallback"
         )
     lower, upper = obj.bounds
     ws_lower = np.asarray(s.gp.workspace_lower, dtype=float)
